@@ -92,3 +92,39 @@ def expected() -> dict:
 @pytest.fixture
 def go2_limits() -> dict:
     return dict(joint_names=GO2_JOINTS, lower=GO2_LOWER, upper=GO2_UPPER, torque=GO2_TORQUE)
+
+
+def write_linear_policy(path, contract: PolicyContract, obs_dim: int | None = None, n_out: int = 12,
+                        input_name: str = "obs", seed: int = 0):
+    """A small real ONNX graph, actions = tanh(obs @ W + b), carrying `contract`; returns (W, b).
+
+    Used where a test needs an ONNX file but not a trained policy (the exporter's own output is tested in jumper_train).
+    """
+    import numpy as np
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    from jumper_policy.contract import write_to_onnx
+
+    d = contract.obs_dim if obs_dim is None else obs_dim
+    rng = np.random.default_rng(seed)
+    w = (rng.normal(size=(d, n_out)) * 0.1).astype(np.float32)
+    b = (rng.normal(size=(n_out,)) * 0.1).astype(np.float32)
+    graph = helper.make_graph(
+        [helper.make_node("MatMul", [input_name, "W"], ["h"]), helper.make_node("Add", ["h", "b"], ["z"]),
+         helper.make_node("Tanh", ["z"], ["actions"])],
+        "linear_policy",
+        [helper.make_tensor_value_info(input_name, TensorProto.FLOAT, ["batch", d])],
+        [helper.make_tensor_value_info("actions", TensorProto.FLOAT, ["batch", n_out])],
+        initializer=[numpy_helper.from_array(w, "W"), numpy_helper.from_array(b, "b")],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
+    model.ir_version = 9
+    write_to_onnx(model, contract)
+    onnx.save(model, str(path))
+    return w, b
+
+
+@pytest.fixture
+def linear_policy_writer():
+    return write_linear_policy
