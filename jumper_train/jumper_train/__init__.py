@@ -1,0 +1,1 @@
+"""JumpER offline trainer (pure Python over numpy/torch/MuJoCo; never imports rclpy)."""

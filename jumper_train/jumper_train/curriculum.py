@@ -1,0 +1,86 @@
+"""Terrain curriculum over a tiled playground (paper Sec. V-A): promote on consistent success, demote on repeated
+failure. 1-D: every env keeps its terrain kind (a column) and moves along the difficulty rows. 2-D (stepping stones,
+paper Table IV): two difficulty axes (stone size, stone gap) stepped one at a time.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class CurriculumConfig:
+    enabled: bool = False
+    n_levels: int = 10            # paper: ten difficulty levels per terrain
+    axes: int = 1                 # 1: levels; 2: two independent difficulty axes of n_levels each (stepping stones)
+    init_max_level: int = 0       # envs start uniformly in [0, init_max_level] on each axis
+    promote_after: int = 2        # consecutive successful episodes that promote one step
+    demote_after: int = 2         # consecutive failed episodes that demote one step
+
+    def __post_init__(self):
+        if self.n_levels < 1 or self.axes not in (1, 2):
+            raise ValueError("curriculum: n_levels >= 1 and axes in {1, 2}")
+        if not 0 <= self.init_max_level < self.n_levels:
+            raise ValueError("curriculum.init_max_level must be in [0, n_levels)")
+        if self.promote_after < 1 or self.demote_after < 1:
+            raise ValueError("curriculum.promote_after and demote_after must be >= 1")
+
+
+class Curriculum:
+    """Per-env difficulty indices `levels` (N, axes) with success/failure streak counters.
+
+    An episode that neither succeeded nor failed (e.g. it survived but did not travel far enough to count as a
+    success) resets both streaks, so only *consecutive* outcomes move an env.
+    """
+
+    def __init__(self, cfg: CurriculumConfig, n_envs: int, rng: np.random.Generator):
+        self.cfg = cfg
+        self.levels = rng.integers(0, cfg.init_max_level + 1, size=(n_envs, cfg.axes))
+        self.success_streak = np.zeros(n_envs, dtype=np.int64)
+        self.failure_streak = np.zeros(n_envs, dtype=np.int64)
+
+    @property
+    def level(self) -> np.ndarray:
+        """Scalar difficulty per env in [0, n_levels - 1]: the level (1-D) or the mean of the two axes (2-D)."""
+        return self.levels.mean(axis=1)
+
+    def update(self, env_ids: np.ndarray, success: np.ndarray, failure: np.ndarray) -> np.ndarray:
+        """Record finished episodes; returns the env ids whose level changed (their terrain origin must move)."""
+        env_ids = np.asarray(env_ids)
+        success = np.asarray(success, dtype=bool)
+        failure = np.asarray(failure, dtype=bool) & ~success
+        if not self.cfg.enabled or env_ids.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        self.success_streak[env_ids] = np.where(success, self.success_streak[env_ids] + 1, 0)
+        self.failure_streak[env_ids] = np.where(failure, self.failure_streak[env_ids] + 1, 0)
+        promote = env_ids[self.success_streak[env_ids] >= self.cfg.promote_after]
+        demote = env_ids[self.failure_streak[env_ids] >= self.cfg.demote_after]
+        top = self.cfg.n_levels - 1
+        for i in promote:
+            lv = self.levels[i]
+            # 2-D: raise the easier axis first (ties: axis 0, stone size), so the two difficulties grow together.
+            axis = int(np.argmin(lv))
+            if lv[axis] < top:
+                lv[axis] += 1
+        for i in demote:
+            lv = self.levels[i]
+            axis = int(np.argmax(lv[::-1]))
+            axis = len(lv) - 1 - axis  # ties: lower the last-raised axis (gap) first
+            if lv[axis] > 0:
+                lv[axis] -= 1
+        self.success_streak[promote] = 0
+        self.failure_streak[demote] = 0
+        return np.union1d(promote, demote).astype(np.int64)
+
+    def state_dict(self) -> dict:
+        return {"levels": self.levels.copy(), "success_streak": self.success_streak.copy(),
+                "failure_streak": self.failure_streak.copy()}
+
+    def load_state_dict(self, state: dict) -> None:
+        if np.asarray(state["levels"]).shape != self.levels.shape:
+            raise ValueError(f"curriculum state has shape {np.asarray(state['levels']).shape}, "
+                             f"this run has {self.levels.shape} (different --envs?)")
+        self.levels = np.asarray(state["levels"]).copy()
+        self.success_streak = np.asarray(state["success_streak"]).copy()
+        self.failure_streak = np.asarray(state["failure_streak"]).copy()

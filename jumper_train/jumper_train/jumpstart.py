@@ -1,0 +1,122 @@
+"""JumpER's jump-start pieces: the patch schedule and the frozen guide policy (paper Alg. 1, Sec. III-C).
+
+Every episode is a sequence of patches of `patch_len` env steps. The guide acts in the first n_t patches of each
+episode, n_t = max(0, n0 - floor(it / m)), the learner after. The guide is a frozen exported policy with its own
+observation spec (stage 2's learner sees heightmaps, its stage-1 guide does not).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+
+import numpy as np
+import torch
+
+from jumper_policy.contract import PolicyContract, contract_from_dict, read_from_onnx
+from jumper_policy.observations import ObservationBuilder, ObservationInputs
+
+
+@dataclasses.dataclass(frozen=True)
+class JumpStartConfig:
+    n0_patches: int = 2            # paper: 2 guide patches of 25 steps cover the stand-up phase
+    patch_len: int = 25            # env steps per patch = env steps per env per PPO iteration
+    m_paper_iterations: int = 300  # paper's schedule interval, at the paper's env count
+    n_paper_envs: int = 4096       # IsaacLab default num_envs, the scale the paper's m refers to
+
+    def __post_init__(self):
+        if self.n0_patches < 0 or self.patch_len < 1 or self.m_paper_iterations < 1 or self.n_paper_envs < 1:
+            raise ValueError("jumpstart: n0_patches >= 0, patch_len >= 1, m_paper_iterations >= 1, n_paper_envs >= 1")
+
+
+class JumpStartSchedule:
+    """n_t = max(0, n0 - floor(it / m)).
+
+    m is scaled with the env count so that the number of env steps between two schedule drops equals the paper's:
+    m * N * patch_len = m_paper * N_paper * patch_len  =>  m = m_paper * N_paper / N (rounded, >= 1).
+    """
+
+    def __init__(self, cfg: JumpStartConfig, n_envs: int):
+        self.cfg = cfg
+        self.interval_iterations = max(1, round(cfg.m_paper_iterations * cfg.n_paper_envs / n_envs))
+
+    def n_guide_patches(self, iteration: int) -> int:
+        return max(0, self.cfg.n0_patches - math.floor(iteration / self.interval_iterations))
+
+    def guide_mask(self, iteration: int, episode_step: np.ndarray) -> np.ndarray:
+        """(N,) bool: envs whose current step lies in one of the first n_t patches of their episode."""
+        return (np.asarray(episode_step) // self.cfg.patch_len) < self.n_guide_patches(iteration)
+
+
+class GuidePolicy:
+    """A frozen exported policy: ONNX (onnxruntime) or a jumper_train checkpoint (torch), with its own contract.
+
+    `act` returns the guide's actions mapped into the learner's action space through the joint targets they command
+    (q* = offset + scale * clip(a)), so guide and learner may differ in action scale; gains, control period and
+    joint order must agree because they are physics, not policy.
+    """
+
+    def __init__(self, path: str | pathlib.Path, learner: PolicyContract):
+        path = pathlib.Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"guide policy {path} does not exist")
+        if path.suffix == ".onnx":
+            import onnxruntime as ort
+
+            self.contract = read_from_onnx(path)
+            opts = ort.SessionOptions()
+            opts.intra_op_num_threads = 1
+            opts.inter_op_num_threads = 1
+            session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+            self._run = lambda obs: session.run(["actions"], {"obs": obs})[0]
+        elif path.suffix == ".pt":
+            from .checkpoint import policy_from_checkpoint
+
+            module, contract_dict = policy_from_checkpoint(path)
+            self.contract = contract_from_dict(contract_dict)
+
+            def run(obs: np.ndarray) -> np.ndarray:
+                with torch.no_grad():
+                    return module(torch.from_numpy(obs)).numpy()
+
+            self._run = run
+        else:
+            raise ValueError(f"guide policy {path}: expected a .onnx export or a .pt checkpoint")
+        self.path = path
+        self._check_compatible(learner)
+        self.learner = learner
+        self.builder = ObservationBuilder.from_contract(self.contract)
+        self.history = None
+
+    def _check_compatible(self, learner: PolicyContract) -> None:
+        g = self.contract
+        problems = []
+        if g.joint_names != learner.joint_names:
+            problems.append(f"joint order {g.joint_names} != learner's {learner.joint_names}")
+        if not np.allclose(g.kp, learner.kp) or not np.allclose(g.kd, learner.kd):
+            problems.append(f"PD gains kp={g.kp[:3]}.. kd={g.kd[:3]}.. differ from the learner's")
+        if not math.isclose(g.control_period_s, learner.control_period_s, rel_tol=1e-6):
+            problems.append(f"control period {g.control_period_s} s != learner's {learner.control_period_s} s")
+        if problems:
+            raise ValueError(f"guide policy {self.path} cannot drive this env: " + "; ".join(problems))
+
+    def reset_history(self, n_envs: int, env_ids: np.ndarray | None = None) -> None:
+        if self.builder.needs_history:
+            if self.history is None or self.history.n_envs != n_envs:
+                self.history = self.builder.make_history(n_envs)
+            self.history.reset(env_ids)
+
+    def to_guide_actions(self, learner_actions: np.ndarray) -> np.ndarray:
+        """Learner-space actions -> the guide's action space (same joint targets), for its last_action input."""
+        q = np.asarray(self.learner.action_offset) + np.asarray(self.learner.action_scale) * np.clip(
+            learner_actions, -self.learner.action_clip, self.learner.action_clip)
+        return (q - np.asarray(self.contract.action_offset)) / np.asarray(self.contract.action_scale)
+
+    def act(self, inputs: ObservationInputs) -> np.ndarray:
+        """Guide actions for all N envs of `inputs` (last_action in learner space), in learner space."""
+        guide_inputs = dataclasses.replace(inputs, last_action=self.to_guide_actions(inputs.last_action))
+        obs = self.builder.build(guide_inputs, self.history).astype(np.float32)
+        a_g = self._run(obs)
+        q = np.asarray(self.contract.action_offset) + np.asarray(self.contract.action_scale) * np.clip(
+            a_g, -self.contract.action_clip, self.contract.action_clip)
+        return ((q - np.asarray(self.learner.action_offset)) / np.asarray(self.learner.action_scale)).astype(np.float32)

@@ -1,0 +1,400 @@
+"""Reward and termination terms as tables: small pure functions over the batched env state, registered by name.
+
+YAML gives each term's weight and parameters. Unknown names or parameters fail at start-up, weight 0 disables a
+term, every term is logged as reward/<name>, and rewards are scaled by the control period dt in exactly one place
+(`RewardManager.compute`), so YAML weights are per-second rates as in IsaacLab / Playground / paper Table I.
+Kernel suffixes: _l2 squared norm, _l1 absolute sum, _exp exponential kernel, _count a number of events.
+"""
+from __future__ import annotations
+
+import dataclasses
+import inspect
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+LEGS = ("FR", "FL", "RR", "RL")
+
+
+@dataclasses.dataclass
+class EnvState:
+    """Everything terms may read, batched over N envs (numpy). Frames: w world, b base, h heading."""
+
+    dt: float
+    episode_step: np.ndarray        # (N,) env steps since reset, after this step
+    base_pos_w: np.ndarray          # (N, 3)
+    base_quat_wxyz: np.ndarray      # (N, 4)
+    base_lin_vel_w: np.ndarray      # (N, 3)
+    base_ang_vel_w: np.ndarray      # (N, 3)
+    base_lin_vel_h: np.ndarray      # (N, 3) in the heading frame (see env.heading_frame)
+    heading_yaw: np.ndarray         # (N,) rad
+    gravity_b: np.ndarray           # (N, 3) unit gravity direction in the base frame
+    body_x_w: np.ndarray            # (N, 3) base x axis in world
+    body_z_w: np.ndarray            # (N, 3) base z axis (up vector) in world
+    base_height_m: np.ndarray       # (N,) base z minus the terrain height below it
+    joint_pos: np.ndarray           # (N, 12)
+    joint_vel: np.ndarray           # (N, 12)
+    joint_acc: np.ndarray           # (N, 12) finite difference over one control step
+    joint_torque: np.ndarray        # (N, 12) applied
+    default_joint_pos: np.ndarray   # (12,)
+    joint_lower: np.ndarray         # (12,)
+    joint_upper: np.ndarray         # (12,)
+    action: np.ndarray              # (N, 12) executed this step
+    last_action: np.ndarray         # (N, 12)
+    last_last_action: np.ndarray    # (N, 12)
+    foot_pos_w: np.ndarray          # (N, 4, 3)
+    foot_height_m: np.ndarray       # (N, 4) above the terrain below each foot
+    foot_contact: np.ndarray        # (N, 4) bool, any substep
+    contact_groups: tuple[str, ...]  # names of forbidden_contact's columns
+    forbidden_contact: np.ndarray   # (N, G) bool, any substep
+    stance_foot: int                # index into LEGS
+    command: np.ndarray             # (N, 3) vx, vy (heading frame, m/s), wz (rad/s)
+    goal_w: np.ndarray              # (N, 2) world xy of the goal
+    goal_speed: np.ndarray          # (N,) desired speed towards the goal, m/s
+    origin_w: np.ndarray            # (N, 3) tile origin (where the episode started)
+    terminated: np.ndarray          # (N,) bool: failure termination this step
+    succeeded: np.ndarray           # (N,) bool: success termination this step (goal / terrain bound reached)
+    edge_height_m: np.ndarray       # (N, 4) largest height change within each foot's edge radius
+
+
+@dataclasses.dataclass(frozen=True)
+class TermConfig:
+    name: str
+    weight: float = 1.0
+    params: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class TerminationConfig:
+    name: str
+    params: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Registered:
+    fn: Callable
+    defaults: dict[str, Any]
+    kind: str = "reward"  # terminations: "failure" or "success"
+
+
+REWARDS: dict[str, _Registered] = {}
+TERMINATIONS: dict[str, _Registered] = {}
+
+
+def _defaults(fn: Callable) -> dict[str, Any]:
+    sig = inspect.signature(fn)
+    params = list(sig.parameters.values())
+    if not params or params[0].name != "s":
+        raise TypeError(f"term {fn.__name__} must take the state `s` first")
+    return {p.name: p.default for p in params[1:]}
+
+
+def reward(name: str):
+    def deco(fn):
+        if name in REWARDS:
+            raise ValueError(f"reward term {name!r} registered twice")
+        REWARDS[name] = _Registered(fn, _defaults(fn))
+        return fn
+    return deco
+
+
+def termination(name: str, kind: str = "failure"):
+    def deco(fn):
+        if name in TERMINATIONS:
+            raise ValueError(f"termination term {name!r} registered twice")
+        TERMINATIONS[name] = _Registered(fn, _defaults(fn), kind)
+        return fn
+    return deco
+
+
+def _resolve(registry: dict[str, _Registered], what: str, name: str, params: dict[str, Any]) -> dict[str, Any]:
+    if name not in registry:
+        raise ValueError(f"unknown {what} term {name!r}; known: {sorted(registry)}")
+    reg = registry[name]
+    unknown = sorted(set(params) - set(reg.defaults))
+    if unknown:
+        raise ValueError(f"{what} term {name!r}: unknown params {unknown}; allowed: {sorted(reg.defaults)}")
+    missing = sorted(k for k, v in reg.defaults.items() if v is inspect.Parameter.empty and k not in params)
+    if missing:
+        raise ValueError(f"{what} term {name!r}: missing params {missing}")
+    return {**{k: v for k, v in reg.defaults.items() if v is not inspect.Parameter.empty}, **params}
+
+
+def _group_mask(s: EnvState, groups: tuple[str, ...] | list[str]) -> np.ndarray:
+    unknown = sorted(set(groups) - set(s.contact_groups))
+    if unknown:
+        raise ValueError(f"unknown contact groups {unknown}; the model has {list(s.contact_groups)}")
+    return np.isin(np.asarray(s.contact_groups), list(groups))
+
+
+class RewardManager:
+    """Weighted sum of the configured reward terms; the single place where rewards are scaled by dt."""
+
+    def __init__(self, terms: tuple[TermConfig, ...]):
+        names = [t.name for t in terms]
+        if len(set(names)) != len(names):
+            raise ValueError(f"reward terms repeat: {names}")
+        resolved = [(t.name, float(t.weight), _resolve(REWARDS, "reward", t.name, t.params)) for t in terms]
+        # weight 0 disables a term, but its name and params were still checked above
+        self.terms = [(name, w, REWARDS[name].fn, params) for name, w, params in resolved if w != 0.0]
+        self.names = [t[0] for t in self.terms]
+
+    def compute(self, s: EnvState) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Total reward (N,) and each term's weighted, dt-scaled contribution (they sum to the total)."""
+        n = s.base_pos_w.shape[0]
+        total = np.zeros(n)
+        parts = {}
+        for name, weight, fn, params in self.terms:
+            value = np.asarray(fn(s, **params), dtype=np.float64)
+            if value.shape != (n,):
+                raise RuntimeError(f"reward term {name!r} returned shape {value.shape}, expected ({n},)")
+            contrib = weight * value * s.dt
+            parts[name] = contrib
+            total += contrib
+        return total, parts
+
+
+class TerminationManager:
+    """OR of the configured termination terms, split into failures and successes (time-outs are the env's)."""
+
+    def __init__(self, terms: tuple[TerminationConfig, ...]):
+        self.terms = [(t.name, TERMINATIONS[t.name].kind, TERMINATIONS[t.name].fn,
+                       _resolve(TERMINATIONS, "termination", t.name, t.params)) for t in terms]
+        self.names = [t[0] for t in self.terms]
+
+    def compute(self, s: EnvState) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        n = s.base_pos_w.shape[0]
+        failed = np.zeros(n, dtype=bool)
+        succeeded = np.zeros(n, dtype=bool)
+        parts = {}
+        for name, kind, fn, params in self.terms:
+            hit = np.asarray(fn(s, **params), dtype=bool)
+            parts[name] = hit
+            if kind == "failure":
+                failed |= hit
+            else:
+                succeeded |= hit
+        return failed, succeeded & ~failed, parts
+
+
+def validate_terms(rewards: tuple[TermConfig, ...], terminations: tuple[TerminationConfig, ...]) -> None:
+    """Fail at start-up on unknown names or parameters (the managers do the same; this names the config)."""
+    for t in rewards:
+        _resolve(REWARDS, "reward", t.name, t.params)
+    for t in terminations:
+        _resolve(TERMINATIONS, "termination", t.name, t.params)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Task terms (paper Table I)
+
+def _one_sided(v: np.ndarray, cmd: np.ndarray) -> np.ndarray:
+    """min(v, v_cmd) in the command's direction: moving faster than commanded is not punished; zero command is
+    tracked both ways."""
+    sign = np.sign(cmd)
+    capped = sign * np.minimum(sign * v, np.abs(cmd))
+    return np.where(sign == 0, v, capped)
+
+
+@reward("track_lin_vel_exp")
+def track_lin_vel_exp(s: EnvState, std: float = 0.5):
+    """exp(-||min(v, v_cmd) - v_cmd||^2 / std^2), heading-frame xy; std 0.5 gives Table I's /0.25."""
+    v = _one_sided(s.base_lin_vel_h[:, :2], s.command[:, :2])
+    return np.exp(-np.sum(np.square(v - s.command[:, :2]), axis=1) / std**2)
+
+
+@reward("track_ang_vel_exp")
+def track_ang_vel_exp(s: EnvState, std: float = 0.5):
+    return np.exp(-np.square(s.base_ang_vel_w[:, 2] - s.command[:, 2]) / std**2)
+
+
+@reward("termination")
+def termination_penalty(s: EnvState):
+    """1 on a failure termination (Table I weight -200)."""
+    return s.terminated.astype(np.float64)
+
+
+@reward("out_bound")
+def out_bound(s: EnvState):
+    """1 when the goal on the terrain bound is reached (Table I weight +200)."""
+    return s.succeeded.astype(np.float64)
+
+
+@reward("out_platform")
+def out_platform(s: EnvState, distance_m: float = 3.0):
+    """Dense baseline term 1{|x| > 3}: the robot has left its start platform (x from the tile origin)."""
+    return (np.abs(s.base_pos_w[:, 0] - s.origin_w[:, 0]) > distance_m).astype(np.float64)
+
+
+@reward("goal_proximity_exp")
+def goal_proximity_exp(s: EnvState):
+    """Dense baseline term exp(-||x_goal - x||). Table I prints weight -0.5 but the text describes it as a
+    continuous positive reward for approaching the goal, so our dense config uses +0.5."""
+    return np.exp(-np.linalg.norm(s.goal_w - s.base_pos_w[:, :2], axis=1))
+
+
+@reward("goal_velocity")
+def goal_velocity(s: EnvState):
+    """Extreme-parkour goal reward: min(<v_xy, unit vector to goal>, v_cmd) / v_cmd."""
+    d = s.goal_w - s.base_pos_w[:, :2]
+    u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-6)
+    along = np.sum(s.base_lin_vel_w[:, :2] * u, axis=1)
+    return np.minimum(along, s.goal_speed) / np.maximum(s.goal_speed, 1e-6)
+
+
+@reward("goal_heading_exp")
+def goal_heading_exp(s: EnvState):
+    """exp(-|yaw error|) between the heading and the direction to the goal."""
+    d = s.goal_w - s.base_pos_w[:, :2]
+    err = np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - s.heading_yaw)))
+    return np.exp(-np.abs(err))
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Posture terms
+
+@reward("lin_vel_z_l2")
+def lin_vel_z_l2(s: EnvState):
+    return np.square(s.base_lin_vel_w[:, 2])
+
+
+@reward("ang_vel_xy_l2")
+def ang_vel_xy_l2(s: EnvState):
+    """World-frame roll/pitch rates: tumbling, whatever the nominal posture (the handstand's body x is vertical)."""
+    return np.sum(np.square(s.base_ang_vel_w[:, :2]), axis=1)
+
+
+@reward("orientation_l2")
+def orientation_l2(s: EnvState, gravity_target: tuple = (1.0, 0.0, 0.0)):
+    """||g_b - g_target||^2; nose-down handstand: gravity along +x of the base, g_target = (1, 0, 0)."""
+    return np.sum(np.square(s.gravity_b - np.asarray(gravity_target, dtype=np.float64)), axis=1)
+
+
+@reward("handstand_orientation_sq")
+def handstand_orientation_sq(s: EnvState):
+    """Playground Handstand: (0.5 * (x_body . -z_world) + 0.5)^2, 1 with the nose pointing straight down."""
+    return np.square(0.5 * (-s.body_x_w[:, 2]) + 0.5)
+
+
+@reward("base_height_exp")
+def base_height_exp(s: EnvState, target_m: float = 0.55):
+    """Playground Handstand: exp(-(h* - min(h, h*))), base height above the terrain."""
+    return np.exp(-(target_m - np.minimum(s.base_height_m, target_m)))
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Smoothness and contact terms
+
+@reward("joint_torques_l2")
+def joint_torques_l2(s: EnvState):
+    return np.sum(np.square(s.joint_torque), axis=1)
+
+
+@reward("action_rate_l2")
+def action_rate_l2(s: EnvState):
+    return np.sum(np.square(s.action - s.last_action), axis=1)
+
+
+@reward("action_smoothness_l2")
+def action_smoothness_l2(s: EnvState):
+    return np.sum(np.square(s.action - 2.0 * s.last_action + s.last_last_action), axis=1)
+
+
+@reward("joint_power_l1")
+def joint_power_l1(s: EnvState):
+    return np.sum(np.abs(s.joint_torque * s.joint_vel), axis=1)
+
+
+@reward("joint_acc_l2")
+def joint_acc_l2(s: EnvState):
+    return np.sum(np.square(s.joint_acc), axis=1)
+
+
+def _joint_mask(legs) -> np.ndarray:
+    unknown = sorted(set(legs) - set(LEGS))
+    if unknown:
+        raise ValueError(f"unknown legs {unknown}; legs are {LEGS}")
+    return np.repeat(np.isin(np.asarray(LEGS), list(legs)), 3)
+
+
+@reward("joint_deviation_l2")
+def joint_deviation_l2(s: EnvState, legs: tuple = LEGS):
+    """sum_j (q_j - q_j^default)^2 over the joints of `legs` (Playground's "rear pose" is legs [RR, RL])."""
+    m = _joint_mask(legs)
+    return np.sum(np.square(s.joint_pos - s.default_joint_pos)[:, m], axis=1)
+
+
+@reward("joint_limits_l1")
+def joint_limits_l1(s: EnvState, soft_factor: float = 0.95):
+    """How far joints are outside the soft range (the hard range shrunk about its middle by soft_factor)."""
+    mid = 0.5 * (s.joint_lower + s.joint_upper)
+    half = 0.5 * (s.joint_upper - s.joint_lower) * soft_factor
+    lo, hi = mid - half, mid + half
+    return np.sum(np.clip(lo - s.joint_pos, 0.0, None) + np.clip(s.joint_pos - hi, 0.0, None), axis=1)
+
+
+@reward("collision_count")
+def collision_count(s: EnvState, groups: tuple = ()):
+    """sum_i 1{F_i > 0.1} over the forbidden contact groups (all groups when `groups` is empty)."""
+    mask = _group_mask(s, groups) if groups else np.ones(len(s.contact_groups), dtype=bool)
+    return np.sum(s.forbidden_contact[:, mask], axis=1).astype(np.float64)
+
+
+@reward("feet_contact_count")
+def feet_contact_count(s: EnvState, legs: tuple = ("RR", "RL")):
+    """Number of the given feet touching the ground (Playground Handstand's rear-foot contact penalty)."""
+    m = np.isin(np.asarray(LEGS), list(_legs(legs)))
+    return np.sum(s.foot_contact[:, m], axis=1).astype(np.float64)
+
+
+def _legs(legs):
+    unknown = sorted(set(legs) - set(LEGS))
+    if unknown:
+        raise ValueError(f"unknown legs {unknown}; legs are {LEGS}")
+    return legs
+
+
+@reward("non_stance_contact_count")
+def non_stance_contact_count(s: EnvState):
+    """Feet other than the designated stance foot touching the ground (the monopedal contact penalty)."""
+    m = np.arange(4) != s.stance_foot
+    return np.sum(s.foot_contact[:, m], axis=1).astype(np.float64)
+
+
+@reward("feet_edge")
+def feet_edge(s: EnvState, threshold_m: float = 0.05):
+    """sum_i c_i 1{edge under foot i}: a contact foot whose edge probe sees a height change above threshold."""
+    return np.sum(s.foot_contact & (s.edge_height_m > threshold_m), axis=1).astype(np.float64)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Terminations
+
+@termination("bad_orientation")
+def bad_orientation(s: EnvState, min_up_z: float = -0.25):
+    """The base's up vector points below min_up_z: past the nose-down vertical onto the back (Playground)."""
+    return s.body_z_w[:, 2] < min_up_z
+
+
+@termination("illegal_contact")
+def illegal_contact(s: EnvState, groups: tuple = ("base",), grace_steps: int = 0):
+    """Any of the given contact groups touches (after grace_steps of the episode)."""
+    return (s.episode_step > grace_steps) & np.any(s.forbidden_contact[:, _group_mask(s, groups)], axis=1)
+
+
+@termination("non_stance_foot_contact")
+def non_stance_foot_contact(s: EnvState, grace_steps: int = 50):
+    """Monopedal rule: any foot but the designated one touches, after the stand-up grace period."""
+    m = np.arange(4) != s.stance_foot
+    return (s.episode_step > grace_steps) & np.any(s.foot_contact[:, m], axis=1)
+
+
+@termination("base_too_low")
+def base_too_low(s: EnvState, min_height_m: float = 0.1, grace_steps: int = 0):
+    return (s.episode_step > grace_steps) & (s.base_height_m < min_height_m)
+
+
+@termination("goal_reached", kind="success")
+def goal_reached(s: EnvState, radius_m: float = 0.3):
+    return np.linalg.norm(s.goal_w - s.base_pos_w[:, :2], axis=1) < radius_m
