@@ -105,28 +105,29 @@ class ObservationTerm:
 
 @dataclass(frozen=True)
 class SafetyEnvelope:
-    """Attitude and height limits for the skill a policy was trained for.
+    """Attitude and height limits for the skill a policy was trained for (checked by the controller's supervisor).
 
-    Attitude is the angle between the measured gravity direction in the base frame and the skill's nominal one: a
-    handstand or a one-leg hop on a front foot has the nose pointing down (nominal gravity_b ~ (1, 0, 0)), so a
-    fixed "tilt from upright" rule would trip on the very posture the skill needs.
+    With g_b the gravity direction in the base frame: roll = asin(|g_b.y|) (the base rolling onto its side) and
+    pitch = atan2(g_b.x, -g_b.z) (0 standing, +pi/2 nose straight down, -pi/2 nose straight up, +-pi upside down).
+    A handstand or a one-leg hop on a front foot pitches the nose down past 60-90 deg and the stage starts from
+    standing, so each stage gives its own pitch range instead of one fixed tilt rule. Base height is above the
+    terrain under the base (from the body heightmap when there is one, else odometry z over flat ground).
     """
 
-    gravity_b_nominal: tuple[float, float, float]
-    max_attitude_error_rad: float
+    max_roll_rad: float
+    min_pitch_rad: float
+    max_pitch_rad: float
     min_base_height_m: float
     max_base_height_m: float
 
     def __post_init__(self) -> None:
-        g = tuple(float(v) for v in self.gravity_b_nominal)
-        object.__setattr__(self, "gravity_b_nominal", g)
         problems = []
-        if len(g) != 3:
-            problems.append(f"gravity_b_nominal must have 3 entries, got {len(g)}")
-        elif not math.isclose(math.sqrt(sum(v * v for v in g)), 1.0, abs_tol=1e-3):
-            problems.append(f"gravity_b_nominal must be a unit vector, got {g}")
-        if not (0.0 < self.max_attitude_error_rad <= math.pi):
-            problems.append(f"max_attitude_error_rad must be in (0, pi], got {self.max_attitude_error_rad!r}")
+        if not (0.0 < self.max_roll_rad <= math.pi / 2):
+            problems.append(f"max_roll_rad must be in (0, pi/2], got {self.max_roll_rad!r}")
+        if not (-math.pi <= self.min_pitch_rad < self.max_pitch_rad <= math.pi):
+            problems.append(
+                f"need -pi <= min_pitch_rad < max_pitch_rad <= pi, got [{self.min_pitch_rad}, {self.max_pitch_rad}]"
+            )
         if not (self.min_base_height_m < self.max_base_height_m):
             problems.append(
                 f"min_base_height_m ({self.min_base_height_m}) must be below max_base_height_m ({self.max_base_height_m})"
@@ -284,7 +285,6 @@ def contract_to_dict(contract: PolicyContract) -> dict[str, Any]:
     ]
     for key in ("joint_names", "default_joint_pos", "action_scale", "action_offset", "kp", "kd"):
         d[key] = list(d[key])
-    d["envelope"]["gravity_b_nominal"] = list(d["envelope"]["gravity_b_nominal"])
     return d
 
 

@@ -51,8 +51,8 @@ def make_contract(**overrides) -> PolicyContract:
         height_grid_body=body,
         height_grid_foot=foot,
         envelope=SafetyEnvelope(
-            gravity_b_nominal=(1.0, 0.0, 0.0), max_attitude_error_rad=math.radians(60.0),
-            min_base_height_m=0.15, max_base_height_m=0.8,
+            max_roll_rad=math.radians(60.0), min_pitch_rad=math.radians(-30.0), max_pitch_rad=math.radians(120.0),
+            min_base_height_m=0.12, max_base_height_m=0.8,
         ),
         provenance=Provenance(config_hash="abc123", iteration=1500, env_steps=36_000_000, created_utc="2026-12-14T03:00:00Z"),
     )
