@@ -1,0 +1,193 @@
+"""BatchedSim: N Go2 simulations stepped on native threads, no Python per substep (what the trainer uses).
+
+Built on `mujoco.batch.Batch` (MuJoCo 4): one state row per simulation (qpos, qvel, ctrl, solver warm start, ...),
+stepped by a persistent C++ thread pool with the GIL released. We use it rather than `mujoco.rollout` because it
+keeps each simulation's full integration state (warm start included) between calls, so a batched run is
+bit-identical to a plain mj_step loop (tests/jumper_sim/test_batch.py checks this) and per-env model fields
+(domain randomisation, per-env PD gains) come for free; bench/bench_sim.py measures both.
+
+Timing of the readouts, as mj_step leaves mjData: qpos/qvel-derived arrays (base pose and velocity, joint
+position and velocity) describe the state after the last substep; sensor-derived arrays (joint torque, foot
+positions and forces, IMU) were computed during the last substep, i.e. at the state one physics step earlier.
+Contact flags are "any substep": true if the contact existed at any of the `decimation` substeps.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from jumper_sim import robot, rotations
+from jumper_sim.model import ModelIndex
+
+_STAGE_ACC = mujoco.mjtStage.mjSTAGE_ACC.value
+_STAGE_NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+
+
+def _as_batch(value: np.ndarray | float, n: int, name: str, width: int = robot.N_JOINTS) -> np.ndarray:
+    """Broadcast a scalar, (width,) or (n, width) input to (n, width) float64, rejecting NaN/Inf."""
+    array = np.asarray(value, dtype=np.float64)
+    try:
+        array = np.broadcast_to(array, (n, width))
+    except ValueError:
+        raise ValueError(f"{name}: shape {np.shape(value)} does not broadcast to ({n}, {width})") from None
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: contains NaN or Inf")
+    return array
+
+
+class BatchedSim:
+    """N simulations of one model; `step` holds a joint-target command for `decimation` physics steps.
+
+    Readouts after each step() / set_state(), all numpy arrays of shape (N, ...), freshly allocated per step:
+      base_pos_w (N,3), base_quat_wxyz (N,4), base_lin_vel_w (N,3), base_lin_vel_b (N,3), base_ang_vel_b (N,3),
+      joint_pos (N,12), joint_vel (N,12) in robot.JOINT_NAMES order, joint_torque (N,12) applied after the clamp,
+      foot_pos_w (N,4,3), foot_contact (N,4) bool, foot_force_w (N,4,3) ground force on each foot,
+      foot_force_n (N,4) its magnitude, forbidden_contact (N, len(robot.CONTACT_GROUP_NAMES)) bool,
+      imu_gyro_b (N,3), imu_accel_b (N,3), unstable (N,) bool: MuJoCo raised a warning (e.g. diverging
+      accelerations) in that env during the step; reset it.
+    """
+
+    def __init__(self, model: mujoco.MjModel, n_envs: int, n_threads: int = 2, decimation: int = 5):
+        if n_envs < 1:
+            raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+        if n_threads < 1:
+            raise ValueError(f"n_threads must be >= 1, got {n_threads} (the caller's thread counts as one)")
+        if decimation < 1:
+            raise ValueError(f"decimation must be >= 1, got {decimation}")
+        self.model = model
+        self.n_envs = n_envs
+        self.decimation = decimation
+        self.index = ModelIndex.of(model)
+        self.control_dt_s = model.opt.timestep * decimation
+        self._batch = mujoco.batch.Batch(model, n_envs, n_threads)
+        self._qpos = self._batch.bind("qpos")
+        self._qvel = self._batch.bind("qvel")
+        self._ctrl = self._batch.bind("ctrl")
+        self._time = self._batch.bind("time")
+        self._sensordata = self._batch.bind("sensordata")
+        self._record = {"sensordata": np.zeros((n_envs, decimation, model.nsensordata))}
+        self._kd = np.broadcast_to(-model.actuator_biasprm[self.index.pd_ctrl, 2], (n_envs, robot.N_JOINTS)).copy()
+        self._gainprm: np.ndarray | None = None
+        self._biasprm: np.ndarray | None = None
+        self._warnings = self._warning_counts()
+        self.unstable = np.zeros(n_envs, dtype=bool)
+        self._batch.reset(keyframe=-1, stage=_STAGE_NONE)
+        from jumper_sim.model import home_qpos
+
+        self.set_state(np.arange(n_envs), np.tile(home_qpos(model), (n_envs, 1)))
+
+    # ----------------------------------------------------------------------------------------------- control
+    def step(self, q_target: np.ndarray, tau_ff: np.ndarray | float = 0.0, dq_target: np.ndarray | float = 0.0) -> None:
+        """Hold targets for `decimation` substeps: tau = clip(kp (q* - q) + kd (dq* - dq) + tau_ff, +-limit)."""
+        n = self.n_envs
+        self._ctrl[:, self.index.pd_ctrl] = _as_batch(q_target, n, "q_target")
+        # the motor actuator carries tau_ff and the kd dq* half of the damping term (the PD bias has -kd dq)
+        self._ctrl[:, self.index.ff_ctrl] = _as_batch(tau_ff, n, "tau_ff") + self._kd * _as_batch(dq_target, n, "dq_target")
+        self._batch.rollout(self.decimation, record=("sensordata",), out=self._record)
+        self._refresh()
+
+    def set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float, env_ids: np.ndarray | None = None) -> None:
+        """Per-env PD gains (scalars, (12,) or (k,12)); they stay until changed. Negative gains are rejected."""
+        ids = np.arange(self.n_envs) if env_ids is None else np.asarray(env_ids, dtype=np.int64)
+        kp_b = _as_batch(kp, len(ids), "kp")
+        kd_b = _as_batch(kd, len(ids), "kd")
+        if np.any(kp_b < 0) or np.any(kd_b < 0):
+            raise ValueError("kp and kd must be >= 0")
+        if self._gainprm is None:
+            self._gainprm = self._batch.expand("actuator_gainprm")
+            self._biasprm = self._batch.expand("actuator_biasprm")
+        pd = self.index.pd_ctrl
+        self._gainprm[ids[:, None], pd[None, :], 0] = kp_b
+        self._biasprm[ids[:, None], pd[None, :], 1] = -kp_b
+        self._biasprm[ids[:, None], pd[None, :], 2] = -kd_b
+        self._kd[ids] = kd_b
+
+    def model_field(self, name: str) -> np.ndarray:
+        """Live per-env (N, ...) values of an MjModel field (e.g. geom_friction, body_mass, dof_armature) for
+        domain randomisation; after writing a field that mj_setConst reads (masses, inertias), call
+        apply_model_fields()."""
+        return self._batch.expand(name)
+
+    def apply_model_fields(self, env_ids: np.ndarray | None = None) -> None:
+        self._batch.set_const(None if env_ids is None else np.asarray(env_ids, dtype=np.int64))
+
+    # ------------------------------------------------------------------------------------------------- state
+    def set_state(self, env_ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray | None = None) -> None:
+        """Reset envs `env_ids` to (qpos, qvel): time, controls and solver warm start are cleared too.
+
+        Readouts of the reset envs are recomputed (mj_forward) and written in place into the current arrays.
+        """
+        ids = np.atleast_1d(np.asarray(env_ids, dtype=np.int64))
+        if ids.size == 0:
+            return
+        if ids.min() < 0 or ids.max() >= self.n_envs:
+            raise ValueError(f"env_ids out of range [0, {self.n_envs})")
+        qpos = _as_batch(qpos, len(ids), "qpos", self.model.nq).copy()
+        qvel = np.zeros((len(ids), self.model.nv)) if qvel is None else _as_batch(qvel, len(ids), "qvel", self.model.nv)
+        quat = slice(self.index.root_qpos + 3, self.index.root_qpos + 7)
+        qpos[:, quat] = rotations.normalize(qpos[:, quat])
+        self._batch.reset(ids, stage=_STAGE_NONE)
+        self._qpos[ids] = qpos
+        self._qvel[ids] = qvel
+        # until the next step, the PD holds the reset pose rather than pulling to zero
+        self._ctrl[ids[:, None], self.index.pd_ctrl[None, :]] = qpos[:, self.index.joint_qpos]
+        self._batch.forward(ids, stage=_STAGE_ACC)
+        self._record["sensordata"][ids] = self._sensordata[ids][:, None, :]
+        self._warnings[ids] = self._warning_counts()[ids]
+        self._refresh()
+        self.unstable[ids] = False
+
+    @property
+    def qpos(self) -> np.ndarray:
+        return self._qpos.copy()
+
+    @property
+    def qvel(self) -> np.ndarray:
+        return self._qvel.copy()
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return self._time.copy()
+
+    def sensor(self, name: str) -> np.ndarray:
+        """(N, dim) reading of a named sensor at the last substep."""
+        sensor = self.model.sensor(name)
+        start = int(sensor.adr[0])
+        return self._record["sensordata"][:, -1, start:start + int(sensor.dim[0])].copy()
+
+    def get_data(self, env: int) -> mujoco.MjData:
+        """One env as an MjData (state + mj_forward), e.g. for rendering or mj_ray."""
+        data = self._batch.get_data(env)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+    # --------------------------------------------------------------------------------------------- readouts
+    def _warning_counts(self) -> np.ndarray:
+        return self._batch.warning[..., 1].sum(axis=1)
+
+    def _refresh(self) -> None:
+        ix = self.index
+        qpos, qvel = self._qpos, self._qvel
+        stack = self._record["sensordata"]
+        last = stack[:, -1]
+        self.base_pos_w = qpos[:, ix.root_qpos:ix.root_qpos + 3].copy()
+        self.base_quat_wxyz = qpos[:, ix.root_qpos + 3:ix.root_qpos + 7].copy()
+        self.base_lin_vel_w = qvel[:, ix.root_dof:ix.root_dof + 3].copy()
+        self.base_ang_vel_b = qvel[:, ix.root_dof + 3:ix.root_dof + 6].copy()
+        self.base_lin_vel_b = rotations.quat_rotate_inverse(self.base_quat_wxyz, self.base_lin_vel_w)
+        self.joint_pos = qpos[:, ix.joint_qpos]
+        self.joint_vel = qvel[:, ix.joint_dof]
+        self.joint_torque = last[:, ix.torque]
+        self.foot_pos_w = last[:, ix.foot_pos]
+        # the contact sensor's normal points from the foot (geom1) to the ground: negate for the force on the foot
+        self.foot_force_w = -last[:, ix.foot_force]
+        self.foot_force_n = np.linalg.norm(self.foot_force_w, axis=-1)
+        self.foot_contact = (stack[:, :, ix.foot_found] > 0).any(axis=1)
+        self.forbidden_contact = (stack[:, :, ix.group_found] > 0).any(axis=1)
+        self.imu_gyro_b = last[:, ix.gyro]
+        self.imu_accel_b = last[:, ix.accel]
+        warnings = self._warning_counts()
+        self.unstable = (warnings > self._warnings) | ~np.isfinite(qpos).all(axis=1) | ~np.isfinite(qvel).all(axis=1)
+        self._warnings = warnings

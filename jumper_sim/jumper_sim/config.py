@@ -1,0 +1,189 @@
+"""Frozen, typed configuration of the simulator, loaded from YAML (unknown keys are errors).
+
+`from_mapping(cls, data)` builds any of these dataclasses from a nested dict: unknown keys raise ConfigError naming
+the key and the allowed keys, wrong types name the expected type, and each class validates its values in
+__post_init__. The same loader serves the trainer (plain YAML) and sim_node (ROS parameters, see node.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import types
+import typing
+from typing import Any, Mapping, TypeVar
+
+import yaml
+
+from jumper_sim import robot
+
+T = TypeVar("T")
+
+
+class ConfigError(ValueError):
+    """A configuration value or key is wrong; the message names the key and what is allowed."""
+
+
+def _require(condition: bool, key: str, message: str) -> None:
+    if not condition:
+        raise ConfigError(f"{key}: {message}")
+
+
+def _choice(value: str, key: str, allowed: tuple[str, ...]) -> None:
+    _require(value in allowed, key, f"{value!r} is not allowed; allowed: {', '.join(allowed)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class PhysicsConfig:
+    """MuJoCo model options and the PD law. Defaults are the training defaults (see bench/RESULTS.md for why).
+
+    timestep_s * decimation is the control period (0.004 s * 5 = 50 Hz). kp/kd apply to every joint: the PD
+    actuators are built with them; sim_node overrides them per JointCommand.
+    """
+
+    timestep_s: float = 0.004
+    decimation: int = 5
+    kp: float = 35.0
+    kd: float = 0.5
+    integrator: str = "implicitfast"
+    cone: str = "elliptic"
+    solver: str = "Newton"
+    iterations: int = 10
+    ls_iterations: int = 6
+    impratio: float = 100.0
+    foot_condim: int = 6
+    foot_friction: float = 0.8
+    floor_friction: float = 1.0
+
+    def __post_init__(self) -> None:
+        _require(0.0 < self.timestep_s <= 0.02, "timestep_s", f"{self.timestep_s} must be in (0, 0.02]")
+        _require(self.decimation >= 1, "decimation", f"{self.decimation} must be >= 1")
+        _require(self.kp >= 0.0 and math.isfinite(self.kp), "kp", f"{self.kp} must be finite and >= 0")
+        _require(self.kd >= 0.0 and math.isfinite(self.kd), "kd", f"{self.kd} must be finite and >= 0")
+        _choice(self.integrator, "integrator", ("Euler", "implicit", "implicitfast", "RK4"))
+        _choice(self.cone, "cone", ("pyramidal", "elliptic"))
+        _choice(self.solver, "solver", ("Newton", "CG", "PGS"))
+        _require(self.iterations >= 1, "iterations", f"{self.iterations} must be >= 1")
+        _require(self.ls_iterations >= 1, "ls_iterations", f"{self.ls_iterations} must be >= 1")
+        _require(self.impratio >= 1.0, "impratio", f"{self.impratio} must be >= 1")
+        _require(self.foot_condim in (1, 3, 4, 6), "foot_condim", f"{self.foot_condim} not in 1, 3, 4, 6")
+        _require(self.foot_friction > 0.0, "foot_friction", f"{self.foot_friction} must be > 0")
+        _require(self.floor_friction > 0.0, "floor_friction", f"{self.floor_friction} must be > 0")
+
+    @property
+    def control_period_s(self) -> float:
+        return self.timestep_s * self.decimation
+
+
+@dataclasses.dataclass(frozen=True)
+class TerminationConfig:
+    """Episode status rules shared by sim_node and anyone else using jumper_sim.physics.
+
+    fall: base height above the terrain under it below min_base_height_m, or the body up-vector's world z below
+    min_up_z (Playground handstand: -0.25 ends an episode; 0.0 = lying on its side). forbidden contact: any contact
+    group of CONTACT_GROUP_NAMES touching the ground, plus the feet not in allowed_feet. out of bounds: |x| or |y| of
+    the base beyond bounds_m from the terrain centre (0 disables).
+    """
+
+    stance_leg: str = "FL"
+    allowed_feet: tuple[str, ...] = ("FR", "FL", "RR", "RL")
+    min_base_height_m: float = 0.08
+    min_up_z: float = 0.0
+    forbidden_contact: bool = True
+    bounds_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        _choice(self.stance_leg, "stance_leg", robot.LEG_NAMES)
+        for leg in self.allowed_feet:
+            _choice(leg, "allowed_feet", robot.LEG_NAMES)
+        _require(-1.0 <= self.min_up_z <= 1.0, "min_up_z", f"{self.min_up_z} must be in [-1, 1]")
+        _require(self.bounds_m >= 0.0, "bounds_m", f"{self.bounds_m} must be >= 0")
+
+
+def _is_dataclass_type(tp: Any) -> bool:
+    return isinstance(tp, type) and dataclasses.is_dataclass(tp)
+
+
+def _convert(value: Any, tp: Any, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    if _is_dataclass_type(tp):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{key}: expected a mapping for {tp.__name__}, got {type(value).__name__}")
+        return from_mapping(tp, value, prefix=f"{key}.")
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected a list, got {type(value).__name__}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(item, args[0], f"{key}[{i}]") for i, item in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{key}: expected {len(args)} items, got {len(value)}")
+        return tuple(_convert(item, arg, f"{key}[{i}]") for i, (item, arg) in enumerate(zip(value, args)))
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _convert(value, args[0], key)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true/false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    raise ConfigError(f"{key}: unsupported field type {tp!r}")
+
+
+def from_mapping(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") -> T:
+    """Build dataclass `cls` from a mapping; missing keys take the defaults, unknown keys are errors."""
+    data = {} if data is None else data
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{prefix or cls.__name__}: expected a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    allowed = [f.name for f in dataclasses.fields(cls)]
+    for key in data:
+        if key not in allowed:
+            raise ConfigError(f"{prefix}{key}: unknown key for {cls.__name__}; allowed: {', '.join(allowed)}")
+    kwargs = {name: _convert(data[name], hints[name], f"{prefix}{name}") for name in allowed if name in data}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        raise ConfigError(f"{prefix}{exc}") from None
+
+
+def to_mapping(config: Any) -> dict[str, Any]:
+    """Plain nested dict of a config dataclass (tuples become lists), for YAML/ROS parameters and logs."""
+    out: dict[str, Any] = {}
+    for field in dataclasses.fields(config):
+        value = getattr(config, field.name)
+        if dataclasses.is_dataclass(value):
+            value = to_mapping(value)
+        elif isinstance(value, tuple):
+            value = list(value)
+        out[field.name] = value
+    return out
+
+
+def load_yaml(path: str | pathlib.Path, cls: type[T], section: str | None = None) -> T:
+    """Load `cls` from a YAML file, optionally from one top-level section of it."""
+    path = pathlib.Path(path)
+    with path.open() as stream:
+        data = yaml.safe_load(stream) or {}
+    if section is not None:
+        if section not in data:
+            raise ConfigError(f"{path}: no section {section!r}; sections: {', '.join(map(str, data))}")
+        data = data[section]
+    try:
+        return from_mapping(cls, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
