@@ -1,0 +1,32 @@
+# JumpER: the two commands a newcomer needs are `make demo` and `make test`. Both set everything up first
+# (scripts/bootstrap.sh: idempotent, seconds when nothing changed).
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+
+# Extra pytest arguments, e.g. make test PYTEST_ARGS='-k roundtrip -x'
+PYTEST_ARGS ?=
+
+.PHONY: help bootstrap test demo bench
+
+help:
+	@echo "make demo       set up, then run the closed-loop demo (sim + controller)"
+	@echo "make test       set up, then run the whole test suite (tests/)"
+	@echo "make bootstrap  set up only: .venv, pinned packages, ROS fixes, colcon build of ros2_ws"
+	@echo "make bench      set up, then run every benchmark in bench/"
+
+bootstrap:
+	@scripts/bootstrap.sh
+
+test: bootstrap
+	@scripts/run_tests.sh $(PYTEST_ARGS)
+
+# The integrator's closed-loop demo once it exists; until then a short real simulation of the Go2 model.
+demo: bootstrap
+	@if [[ -f scripts/demo.py ]]; then \
+	  scripts/with_ros.sh python scripts/demo.py; \
+	else \
+	  scripts/with_ros.sh python scripts/demo_sim_check.py; \
+	fi
+
+bench: bootstrap
+	@scripts/run_bench.sh

@@ -1,0 +1,19 @@
+# What the simulator knows about the running episode (jumper_sim sim_node).
+std_msgs/Header header
+
+string terrain_type                # terrain kind name as jumper_sim.terrain.make_terrain takes it
+uint8 level                        # terrain difficulty level, 0 (easiest) .. 9
+uint32 seed                        # seed the terrain and the start state were drawn with
+float64 sim_time                   # s, simulated time since the episode started
+float64 distance_to_goal           # m, horizontal distance from the base to the goal; NaN if the terrain has no goal
+
+# Why the episode ended; TERMINATION_NONE while it runs.
+uint8 TERMINATION_NONE = 0
+uint8 TERMINATION_FALL = 1               # base too low or tilted past the limit
+uint8 TERMINATION_FORBIDDEN_CONTACT = 2  # a body other than the designated stance foot touched the ground
+uint8 TERMINATION_OUT_OF_BOUNDS = 3      # the base left the terrain
+uint8 TERMINATION_GOAL_REACHED = 4
+uint8 TERMINATION_TIME_OUT = 5
+uint8 termination
+
+uint32 episode_index               # episodes since the node started, counting from 0
