@@ -1,0 +1,369 @@
+"""The controller's logic without ROS: latest sensor data in, one joint command per tick out.
+
+The node converts messages to the plain values these methods take and publishes what tick() returns; everything
+that decides something (modes, safety, observations, inference) happens here so it is testable without DDS.
+Not thread-safe by itself: the node serialises calls with one lock.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from jumper_policy.config import ControllerConfig
+from jumper_policy.contract import PolicyContract
+from jumper_policy.inputs import InputRejected, JointStateMapper, finite_vector, heightmap_values, imu_quaternion_wxyz
+from jumper_policy.modes import Mode, ModeMachine, Transition
+from jumper_policy.observations import ObservationBuilder, ObservationInputs, action_to_joint_targets, projected_gravity
+from jumper_policy.onnx_runner import OnnxPolicy, PolicyLoadError
+from jumper_policy.supervisor import JointLimits, Supervisor, Trip
+
+SHIPPED_STAGE = 3
+
+
+def find_default_policy(roots: Sequence[pathlib.Path]) -> pathlib.Path | None:
+    """The shipped stage-3 policy, else the highest stage found: <root>/stageN/policy.onnx, first root first."""
+    for root in roots:
+        found = {}
+        for path in pathlib.Path(root).glob("stage*/policy.onnx"):
+            m = re.fullmatch(r"stage(\d+)", path.parent.name)
+            if m:
+                found[int(m.group(1))] = path
+        if found:
+            return found.get(SHIPPED_STAGE, found[max(found)])
+    return None
+
+
+def expected_from_config(config: ControllerConfig) -> dict:
+    """What the controller can hold a policy's contract to (see contract.validate)."""
+    expected = {
+        "joint_names": config.robot.joint_names,
+        "stance_leg": config.stance_leg,
+        "joint_lower_rad": config.robot.joint_lower_rad,
+        "joint_upper_rad": config.robot.joint_upper_rad,
+    }
+    if config.control_period_s > 0.0:
+        expected["control_period_s"] = config.control_period_s
+    if config.expected_stage >= 0:
+        expected["stage"] = config.expected_stage
+    if config.expected_command_type:
+        expected["command_type"] = config.expected_command_type
+    return expected
+
+
+def goal_in_yaw_frame(goal_xy_w: np.ndarray, base_xy_w: np.ndarray, base_quat_wxyz: np.ndarray) -> np.ndarray:
+    """[dx, dy, distance]: the goal relative to the base, rotated into the base's yaw frame."""
+    w, x, y, z = base_quat_wxyz
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    d = np.asarray(goal_xy_w, dtype=np.float64) - np.asarray(base_xy_w, dtype=np.float64)
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = c * d[0] + s * d[1], -s * d[0] + c * d[1]
+    return np.array([dx, dy, math.hypot(dx, dy)])
+
+
+@dataclass
+class Command:
+    position: np.ndarray
+    velocity: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    effort: np.ndarray
+
+
+@dataclass
+class TickResult:
+    command: Command
+    mode: Mode
+    compute_s: float
+    trip: Trip | None = None
+    transitions: list[str] = field(default_factory=list)
+
+
+@dataclass
+class _Latest:
+    rx_s: dict = field(default_factory=dict)  # source -> receipt time on the controller's clock
+    joint_pos: np.ndarray | None = None
+    joint_vel: np.ndarray | None = None
+    quat_wxyz: np.ndarray | None = None
+    ang_vel_b: np.ndarray | None = None
+    height_body: np.ndarray | None = None
+    height_foot: np.ndarray | None = None
+    base_pos_w: np.ndarray | None = None
+    base_quat_odom: np.ndarray | None = None
+    lin_vel_b: np.ndarray | None = None
+    velocity_command: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    goal_xy_w: np.ndarray | None = None
+    episode_index: int | None = None
+
+
+class ControllerCore:
+    def __init__(self, config: ControllerConfig, policy_path: str | pathlib.Path | None) -> None:
+        self.config = config
+        r = config.robot
+        self.supervisor = Supervisor(
+            config.supervisor, JointLimits(r.joint_names, r.joint_lower_rad, r.joint_upper_rad, r.torque_limits_nm)
+        )
+        self.modes = ModeMachine(r.default_joint_pos, config.stand_duration_s)
+        self.mapper = JointStateMapper(r.joint_names)
+        self.n_joints = len(r.joint_names)
+        self.latest = _Latest()
+        self.rejected: dict[str, int] = {}
+        self.last_rejection = ""
+        self.action_clip_ticks = 0
+        self.policy: OnnxPolicy | None = None
+        self.policy_problems: list[str] = []
+        self.needed = ["joint_states", "imu"]  # inputs the policy reads; heightmaps and odometry added per contract
+        self.policy_path = None if policy_path is None else pathlib.Path(policy_path)
+        self._load_policy()
+
+    # -- policy --------------------------------------------------------------------------------------------------
+    def _load_policy(self) -> None:
+        if self.policy_path is None:
+            self.policy_problems = ["no policy file given and none found under models/policies/"]
+            return
+        try:
+            self.policy = OnnxPolicy(self.policy_path, expected_from_config(self.config))
+        except PolicyLoadError as exc:
+            self.policy_problems = [f"{self.policy_path}: {p}" for p in exc.problems]
+            return
+        c = self.policy.contract
+        self.builder = ObservationBuilder.from_contract(c)
+        self.history = self.builder.make_history(1)
+        names = {t.name for t in c.observation_terms}
+        self.needed = ["joint_states", "imu"]
+        self.needed += [n for n in ("height_body", "height_foot") if n in names]
+        if names & {"base_lin_vel", "goal_command"}:
+            self.needed.append("odom")
+        self.last_action = np.zeros(c.n_joints)
+
+    @property
+    def contract(self) -> PolicyContract | None:
+        return None if self.policy is None else self.policy.contract
+
+    @property
+    def control_period_s(self) -> float:
+        if self.policy is not None:
+            return self.policy.contract.control_period_s
+        return self.config.control_period_s if self.config.control_period_s > 0.0 else 0.02
+
+    # -- sensor input ----------------------------------------------------------------------------------------------
+    def _reject(self, source: str, exc: InputRejected) -> str:
+        self.rejected[source] = self.rejected.get(source, 0) + 1
+        self.last_rejection = f"{source}: {exc}"
+        return self.last_rejection
+
+    def on_joint_state(self, names, position, velocity, now_s: float) -> str | None:
+        try:
+            q, dq = self.mapper.map(names, position, velocity)
+        except InputRejected as exc:
+            return self._reject("joint_states", exc)
+        self.latest.joint_pos, self.latest.joint_vel = q, dq
+        self.latest.rx_s["joint_states"] = now_s
+        return None
+
+    def on_imu(self, quat_xyzw, ang_vel, now_s: float) -> str | None:
+        try:
+            q = imu_quaternion_wxyz(*quat_xyzw, tolerance=self.config.supervisor.quat_norm_tolerance)
+            w = finite_vector(ang_vel, 3, "IMU angular velocity")
+        except InputRejected as exc:
+            return self._reject("imu", exc)
+        self.latest.quat_wxyz, self.latest.ang_vel_b = q, w
+        self.latest.rx_s["imu"] = now_s
+        return None
+
+    def on_heightmap(self, region: str, rows, cols, resolution_m, origin_xy_m, heights, now_s: float) -> str | None:
+        c = self.contract
+        grid = None if c is None else (c.height_grid_body if region == "height_body" else c.height_grid_foot)
+        if grid is None:
+            return None  # the policy does not observe this grid: nothing to check it against, nothing to use it for
+        try:
+            values = heightmap_values(int(rows), int(cols), float(resolution_m), origin_xy_m, heights, grid)
+        except InputRejected as exc:
+            return self._reject(region, exc)
+        setattr(self.latest, region, values)
+        self.latest.rx_s[region] = now_s
+        return None
+
+    def on_odom(self, position_xyz, quat_xyzw, lin_vel_b, now_s: float) -> str | None:
+        try:
+            p = finite_vector(position_xyz, 3, "odometry position")
+            q = imu_quaternion_wxyz(*quat_xyzw, tolerance=self.config.supervisor.quat_norm_tolerance)
+            v = finite_vector(lin_vel_b, 3, "odometry linear velocity")
+        except InputRejected as exc:
+            return self._reject("odom", exc)
+        self.latest.base_pos_w, self.latest.base_quat_odom, self.latest.lin_vel_b = p, q, v
+        self.latest.rx_s["odom"] = now_s
+        return None
+
+    def on_cmd_vel(self, vx: float, vy: float, wz: float) -> str | None:
+        try:
+            v = finite_vector((vx, vy, wz), 3, "cmd_vel")
+        except InputRejected as exc:
+            return self._reject("cmd_vel", exc)
+        lim = np.asarray(self.config.cmd_vel_limits)
+        self.latest.velocity_command = np.clip(v, -lim, lim)  # never ask for more than the training range
+        return None
+
+    def on_goal(self, x: float, y: float) -> str | None:
+        try:
+            self.latest.goal_xy_w = finite_vector((x, y), 2, "goal_pose")
+        except InputRejected as exc:
+            return self._reject("goal_pose", exc)
+        return None
+
+    def on_estop(self, asserted: bool, now_s: float, source: str = "/estop") -> str | None:
+        if not asserted:
+            return None  # latched: only reset() releases it
+        trip = self.supervisor.record(self.supervisor.trigger_estop(source))
+        return self.modes.trip(str(trip), now_s).message
+
+    def on_episode(self, episode_index: int, now_s: float) -> str | None:
+        """A new simulator episode: the robot was moved, so go back through STAND (and re-arm if configured)."""
+        previous, self.latest.episode_index = self.latest.episode_index, int(episode_index)
+        if previous is None or previous == episode_index:
+            return None
+        if self.modes.mode == Mode.DAMPING and self.config.rearm_on_new_episode and not self.supervisor.estop_latched:
+            return self.modes.reset(now_s).message
+        if self.modes.mode == Mode.POLICY:
+            return self.modes.request(Mode.STAND, now_s, measured_pos=self._fresh_joint_pos(now_s)).message
+        return None
+
+    # -- modes -------------------------------------------------------------------------------------------------------
+    def _fresh_joint_pos(self, now_s: float) -> np.ndarray | None:
+        if self.supervisor.check_stale(now_s, self.latest.rx_s, ["joint_states"], self.control_period_s) is not None:
+            return None
+        return self.latest.joint_pos
+
+    def request_mode(self, name: str, now_s: float) -> Transition:
+        name = name.strip().lower()
+        if name == "reset" or (name == "passive" and self.modes.mode == Mode.DAMPING):
+            self.supervisor.reset()
+            return self.modes.reset(now_s)
+        try:
+            target = Mode.parse(name)
+        except ValueError as exc:
+            return Transition(False, str(exc))
+        if target == Mode.DAMPING:
+            return self.modes.request(Mode.DAMPING, now_s)
+        if self.supervisor.estop_latched:
+            return Transition(False, "e-stop is latched; reset first")
+        if target == Mode.POLICY:
+            problems = list(self.policy_problems)
+            stale = self.policy is not None and self.supervisor.check_stale(
+                now_s, self.latest.rx_s, self.needed, self.control_period_s
+            )
+            if stale:
+                problems.append(f"inputs not fresh ({stale.reason})")
+            result = self.modes.request(Mode.POLICY, now_s, policy_problems=problems)
+            if result.ok and result.message != "already in policy":
+                self._enter_policy()
+            return result
+        return self.modes.request(target, now_s, measured_pos=self._fresh_joint_pos(now_s))
+
+    def _enter_policy(self) -> None:
+        self.last_action = np.zeros(self.policy.contract.n_joints)
+        self.history.reset()
+
+    # -- the control tick ----------------------------------------------------------------------------------------------
+    def _damping(self) -> Command:
+        n = self.n_joints
+        q = self.latest.joint_pos if self.latest.joint_pos is not None else np.zeros(n)
+        return Command(q.copy(), np.zeros(n), np.zeros(n), np.full(n, self.config.damping_kd), np.zeros(n))
+
+    def _pd(self, target: np.ndarray, kp: np.ndarray, kd: np.ndarray) -> Command:
+        lim = self.supervisor.limit_command(target, self.latest.joint_pos, self.latest.joint_vel, kp, kd)
+        n = self.n_joints
+        return Command(lim.position, np.zeros(n), kp, kd, np.zeros(n))
+
+    def _trip(self, trip: Trip, now_s: float, result: TickResult) -> Command:
+        self.supervisor.record(trip)
+        result.trip = trip
+        result.transitions.append(self.modes.trip(str(trip), now_s).message)
+        return self._damping()
+
+    def _base_height(self) -> float | None:
+        if self.latest.height_body is not None and "height_body" in self.needed:
+            return float(-np.median(self.latest.height_body))  # values are terrain - base
+        if self.latest.base_pos_w is not None and "odom" in self.latest.rx_s:
+            return float(self.latest.base_pos_w[2])  # flat-ground stages: odometry z is the height
+        return None
+
+    def observation_inputs(self) -> ObservationInputs:
+        lt = self.latest
+        goal = None
+        if lt.goal_xy_w is not None and lt.base_pos_w is not None:
+            goal = goal_in_yaw_frame(lt.goal_xy_w, lt.base_pos_w[:2], lt.base_quat_odom)
+        elif lt.base_pos_w is not None:
+            goal = np.zeros(3)  # no goal given yet: "you are there", so a goal policy holds still
+        return ObservationInputs.single(
+            base_ang_vel_b=lt.ang_vel_b,
+            base_quat_wxyz=lt.quat_wxyz,
+            base_lin_vel_b=lt.lin_vel_b,
+            joint_pos=lt.joint_pos,
+            joint_vel=lt.joint_vel,
+            last_action=self.last_action,
+            velocity_command=lt.velocity_command,
+            goal_b=goal,
+            height_body=lt.height_body,
+            height_foot=lt.height_foot,
+        )
+
+    def _policy_command(self, now_s: float, result: TickResult) -> Command:
+        c = self.policy.contract
+        obs = self.builder.build(self.observation_inputs(), self.history)
+        trip = self.supervisor.check_finite("observation", obs)
+        if trip:
+            return self._trip(trip, now_s, result)
+        action = self.policy.act(obs)[0]
+        trip = self.supervisor.check_finite("action", action)
+        if trip:
+            return self._trip(trip, now_s, result)
+        trip = self.supervisor.check_envelope(c.envelope, projected_gravity(self.latest.quat_wxyz), self._base_height())
+        if trip:
+            return self._trip(trip, now_s, result)
+        if np.any(np.abs(action) > c.action_clip):
+            self.action_clip_ticks += 1
+        self.last_action = action.astype(np.float64)
+        target = action_to_joint_targets(c, action)
+        return self._pd(target, np.asarray(c.kp), np.asarray(c.kd))
+
+    def tick(self, now_s: float) -> TickResult:
+        start = time.perf_counter()
+        result = TickResult(command=None, mode=self.modes.mode, compute_s=0.0)  # type: ignore[arg-type]
+        if self.supervisor.estop_latched and self.modes.mode != Mode.DAMPING:
+            result.transitions.append(self.modes.trip("estop: latched", now_s).message)
+        mode = self.modes.mode
+        command = None
+        if mode in (Mode.STAND, Mode.POLICY):
+            needed = self.needed if mode == Mode.POLICY else ["joint_states"]
+            trip = self.supervisor.check_stale(now_s, self.latest.rx_s, needed, self.control_period_s)
+            if trip:
+                command = self._trip(trip, now_s, result)  # nothing is computed from stale inputs
+        if command is None and self.modes.mode == Mode.STAND:
+            command = self._pd(
+                self.modes.stand_target(now_s),
+                np.full(self.n_joints, self.config.stand_kp),
+                np.full(self.n_joints, self.config.stand_kd),
+            )
+            if self.config.autostart and self.policy is not None and self.modes.stand_remaining_s(now_s) == 0.0:
+                t = self.request_mode("policy", now_s)
+                if t.ok:
+                    result.transitions.append(t.message)
+        elif command is None and self.modes.mode == Mode.POLICY:
+            command = self._policy_command(now_s, result)
+        if command is None:
+            command = self._damping()
+            if self.modes.mode == Mode.PASSIVE and self.config.autostart:
+                t = self.request_mode("stand", now_s)
+                if t.ok:
+                    result.transitions.append(t.message)
+        result.command = command
+        result.mode = self.modes.mode
+        result.compute_s = time.perf_counter() - start
+        return result
