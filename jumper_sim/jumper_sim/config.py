@@ -36,7 +36,13 @@ def _choice(value: str, key: str, allowed: tuple[str, ...]) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class PhysicsConfig:
-    """MuJoCo model options and the PD law. Defaults are the training defaults (see bench/RESULTS.md for why).
+    """MuJoCo model options and the PD law. Defaults are the training defaults, chosen with bench/bench_sim.py:
+
+    pyramidal cones, impratio 1, foot condim 3 were the fastest setting (about 2x Menagerie's elliptic / impratio
+    100 / condim 6) and the only stable family at dt 4 ms under a violent leg-swing stress gait: Menagerie's setting
+    launched robots to ~0.9 m and raised NaN accelerations there (it is fine at dt 2 ms). The price is softer
+    friction: standing feet creep ~3.6 mm/s and the base sags to ~0.21 m instead of ~0.23 m at kp 35.
+    implicitfast integrates the PD damping implicitly (stable for any kd at this dt).
 
     timestep_s * decimation is the control period (0.004 s * 5 = 50 Hz). kp/kd apply to every joint: the PD
     actuators are built with them; sim_node overrides them per JointCommand.
@@ -47,12 +53,12 @@ class PhysicsConfig:
     kp: float = 35.0
     kd: float = 0.5
     integrator: str = "implicitfast"
-    cone: str = "elliptic"
+    cone: str = "pyramidal"
     solver: str = "Newton"
     iterations: int = 10
     ls_iterations: int = 6
-    impratio: float = 100.0
-    foot_condim: int = 6
+    impratio: float = 1.0
+    foot_condim: int = 3
     foot_friction: float = 0.8
     floor_friction: float = 1.0
 

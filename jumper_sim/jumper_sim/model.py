@@ -24,9 +24,6 @@ _CONES = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCo
 _SOLVERS = {"Newton": mujoco.mjtSolver.mjSOL_NEWTON, "CG": mujoco.mjtSolver.mjSOL_CG, "PGS": mujoco.mjtSolver.mjSOL_PGS}
 
 TERRAIN_GEOM_NAME = "terrain"
-# Depth of the heightfield's solid base below its lowest sample: a gap must be deep enough that a robot falling in
-# ends its episode (fall termination) before reaching the bottom.
-HFIELD_BASE_DEPTH_M = 1.0
 
 
 def _height_field_of(terrain: Any) -> Any:
@@ -52,24 +49,15 @@ def _add_flat_floor(spec: mujoco.MjSpec, friction: float) -> None:
 
 
 def _add_hfield(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None:
-    heights = np.asarray(height_field.heights_m, dtype=np.float64)
-    if heights.ndim != 2 or min(heights.shape) < 2:
-        raise ValueError(f"terrain heights_m must be 2-D with at least 2x2 samples, got shape {heights.shape}")
-    if not np.all(np.isfinite(heights)):
-        raise ValueError("terrain heights_m contains NaN or Inf")
-    resolution = float(height_field.resolution_m)
-    origin_x, origin_y = (float(v) for v in height_field.origin_xy_m)
-    n_rows, n_cols = heights.shape  # rows along y, columns along x (MuJoCo hfield order)
-    low, high = float(heights.min()), float(heights.max())
-    # MuJoCo normalises hfield data to [0, 1] and scales by size[2]; a flat field still needs a positive range.
-    elevation = max(high - low, 1e-6)
-    radius_x = 0.5 * (n_cols - 1) * resolution
-    radius_y = 0.5 * (n_rows - 1) * resolution
-    spec.add_hfield(name="terrain", nrow=n_rows, ncol=n_cols, size=[radius_x, radius_y, elevation, HFIELD_BASE_DEPTH_M],
-                    userdata=((heights - low) / elevation).ravel().tolist())
-    spec.worldbody.add_geom(name=TERRAIN_GEOM_NAME, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname="terrain",
-                            pos=[origin_x + radius_x, origin_y + radius_y, low], material="ground",
-                            contype=1, conaffinity=1, condim=3, friction=[friction, 0.005, 0.0001])
+    # terrain.py owns the HeightField -> hfield mapping (one implementation, the one its sample() is tested against)
+    from jumper_sim.terrain import add_hfield_to_spec
+
+    geom = add_hfield_to_spec(spec, height_field, name=TERRAIN_GEOM_NAME)
+    geom.material = "ground"
+    geom.contype = 1
+    geom.conaffinity = 1
+    geom.condim = 3
+    geom.friction = [friction, 0.005, 0.0001]
 
 
 def build_spec(physics: PhysicsConfig, terrain: Any = None) -> mujoco.MjSpec:

@@ -43,6 +43,8 @@ What differs from the Menagerie model, and why:
   feed-forward actuator (ctrl = tau_ff + kd dq*), and the joint's actuatorfrcrange clamps their sum to the motor
   limit (23.7 / 23.7 / 45.43 Nm). jumper_sim.model.build_model overwrites kp/kd and the solver options from
   PhysicsConfig; the values here only make the file usable on its own.
+- Solver: pyramidal cones, impratio 1 and foot condim 3 instead of Menagerie's elliptic / impratio 100 / condim 6:
+  faster and stable at the 4 ms training timestep (bench/bench_sim.py; jumper_sim.config.PhysicsConfig says more).
 - Bodies are ordered FR, FL, RR, RL (Unitree SDK motor order), so qpos/qvel follow the contract joint order; code
   still resolves every index by name (jumper_sim.robot).
 - Contact sensors: per foot (found + net force) and one `found` sensor per forbidden collision geom, so that
@@ -51,7 +53,7 @@ What differs from the Menagerie model, and why:
 <mujoco model="go2">
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.004" integrator="implicitfast" cone="elliptic" impratio="100" iterations="10" ls_iterations="6"/>
+  <option timestep="0.004" integrator="implicitfast" cone="pyramidal" iterations="10" ls_iterations="6"/>
 
   <default>
     <default class="go2">
@@ -75,7 +77,7 @@ What differs from the Menagerie model, and why:
       <default class="collision">
         <geom group="3" contype="1" conaffinity="0"/>
         <default class="foot">
-          <geom type="sphere" size="0.022" pos="-0.002 0 -0.213" priority="1" solimp="0.015 1 0.031" condim="6"
+          <geom type="sphere" size="0.022" pos="-0.002 0 -0.213" priority="1" solimp="0.015 1 0.031" condim="3"
             friction="0.8 0.02 0.01"/>
         </default>
       </default>
