@@ -91,19 +91,23 @@ def _check_batch(centre_xy: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np
     return centre, yaw
 
 
-def grid_points_world(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> np.ndarray:
-    """World xy (N, rows*cols, 2) of the grid points for anchors centre_xy (N, 2) with headings yaw (N,)."""
+def _grid_xy(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
     centre, yaw = _check_batch(centre_xy, yaw)
     local = spec.local_points_xy()  # (P, 2)
     cos, sin = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
     x = centre[:, 0:1] + cos * local[None, :, 0] - sin * local[None, :, 1]
     y = centre[:, 1:2] + sin * local[None, :, 0] + cos * local[None, :, 1]
-    return np.stack([x, y], axis=-1)
+    return x, y
+
+
+def grid_points_world(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> np.ndarray:
+    """World xy (N, rows*cols, 2) of the grid points for anchors centre_xy (N, 2) with headings yaw (N,)."""
+    return np.stack(_grid_xy(centre_xy, yaw, spec), axis=-1)
 
 
 def sample_grid(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> np.ndarray:
     """World terrain heights (N, rows*cols) float64 under the grid points."""
-    return height_field.sample(grid_points_world(centre_xy, yaw, spec))
+    return height_field.sample_xy(*_grid_xy(centre_xy, yaw, spec))
 
 
 def sample_grid_relative(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, base_z: np.ndarray,

@@ -91,21 +91,18 @@ def _interp_triangles(heights: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.n
     n_rows, n_cols = heights.shape
     u = np.clip(u, 0.0, n_cols - 1)
     v = np.clip(v, 0.0, n_rows - 1)
-    c = np.minimum(np.floor(u).astype(np.intp), n_cols - 2)
-    r = np.minimum(np.floor(v).astype(np.intp), n_rows - 2)
+    c = np.minimum(u.astype(np.intp), n_cols - 2)  # u >= 0: truncation is floor
+    r = np.minimum(v.astype(np.intp), n_rows - 2)
     fx = u - c
     fy = v - r
     flat = heights.reshape(-1)
     i00 = r * n_cols + c
     h00 = flat[i00].astype(np.float64)
-    h11 = flat[i00 + n_cols + 1].astype(np.float64)
-    below = fx >= fy
-    # the third corner: (c+1, r) below the diagonal, (c, r+1) above it
-    h_third = np.where(below, flat[i00 + 1], flat[i00 + n_cols]).astype(np.float64)
+    h11 = flat[i00 + (n_cols + 1)]
+    # the third corner: (c+1, r) below the diagonal (fx >= fy), (c, r+1) above it
+    h_third = flat[i00 + np.where(fx >= fy, 1, n_cols)]
     # barycentric: below (1-fx) h00 + (fx-fy) h10 + fy h11; above (1-fy) h00 + (fy-fx) h01 + fx h11
-    w_third = np.abs(fx - fy)
-    w_11 = np.minimum(fx, fy)
-    return h00 + w_third * (h_third - h00) + w_11 * (h11 - h00)
+    return h00 + np.abs(fx - fy) * (h_third - h00) + np.minimum(fx, fy) * (h11 - h00)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,8 +158,12 @@ class HeightField:
         xy = np.asarray(xy_world, dtype=np.float64)
         if xy.shape[-1:] != (2,):
             raise ValueError(f"xy_world must have a last axis of 2, got shape {xy.shape}")
-        u = (xy[..., 0] - self.origin_xy_m[0]) / self.resolution_m
-        v = (xy[..., 1] - self.origin_xy_m[1]) / self.resolution_m
+        return self.sample_xy(xy[..., 0], xy[..., 1])
+
+    def sample_xy(self, x_world: np.ndarray, y_world: np.ndarray) -> np.ndarray:
+        """`sample` with x and y as separate arrays of one shape (saves stacking them)."""
+        u = (np.asarray(x_world, dtype=np.float64) - self.origin_xy_m[0]) * (1.0 / self.resolution_m)
+        v = (np.asarray(y_world, dtype=np.float64) - self.origin_xy_m[1]) * (1.0 / self.resolution_m)
         return _interp_triangles(self.heights_m, u, v)
 
     def contains(self, xy_world: np.ndarray) -> np.ndarray:
