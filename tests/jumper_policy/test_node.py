@@ -1,0 +1,178 @@
+"""The controller node over real DDS, between processes, with this test standing in for the robot.
+
+Commands come at the contract's rate, the node stands up and runs the policy by itself (autostart), goes to
+DAMPING when the sensors stop, and a bad model is refused (the node stays up, POLICY is unavailable, and says why).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+jumper_msgs = pytest.importorskip("jumper_msgs.msg")
+
+from jumper_msgs.msg import ControllerStatus, JointCommand  # noqa: E402
+from jumper_msgs.srv import SetMode  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+
+from jumper_policy.contract import ObservationTerm  # noqa: E402
+
+
+@pytest.fixture
+def launcher(repo_root, tmp_path, ros_domain_id):
+    sys.path.insert(0, str(repo_root / "scripts"))
+    from jumper_launch import Launcher
+
+    with Launcher(domain_id=ros_domain_id, log_dir=tmp_path / "logs") as launcher:
+        yield launcher
+    sys.path.remove(str(repo_root / "scripts"))
+
+
+def _flat_contract(contract_factory, **overrides):
+    """A stage-1 style contract (no heightmaps), like the trainer's flat-ground policies."""
+    terms = (
+        ObservationTerm("base_ang_vel", 3, scale=0.25), ObservationTerm("projected_gravity", 3),
+        ObservationTerm("velocity_command", 3), ObservationTerm("joint_pos_rel", 12),
+        ObservationTerm("joint_vel", 12, scale=0.05), ObservationTerm("last_action", 12),
+    )
+    return contract_factory(stage=1, observation_terms=terms, height_grid_body=None, height_grid_foot=None, **overrides)
+
+
+class FakeRobot:
+    """Publishes JointState and Imu at 200 Hz (names in a driver's own order) and records what comes back."""
+
+    def __init__(self, joint_names) -> None:
+        rclpy.init()
+        self.node = rclpy.create_node("fake_robot")
+        self.names = list(reversed(joint_names))
+        self.q = np.array([0.0, 0.9, -1.8] * 4)[::-1].copy()
+        self.js_pub = self.node.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
+        self.imu_pub = self.node.create_publisher(Imu, "/imu", qos_profile_sensor_data)
+        self.commands: list[tuple[float, JointCommand]] = []
+        self.status: list[ControllerStatus] = []
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointCommand, "/joint_command", self._on_cmd, reliable)
+        self.node.create_subscription(ControllerStatus, "/controller_status", self.status.append, 10)
+        self.set_mode = self.node.create_client(SetMode, "/controller/set_mode")
+        self.sending = True
+        self._stop = False
+        self._executor = rclpy.executors.SingleThreadedExecutor()
+        self._executor.add_node(self.node)
+        self._spin = threading.Thread(target=self._executor.spin, daemon=True)
+        self._spin.start()
+        self._pub = threading.Thread(target=self._publish_loop, daemon=True)
+        self._pub.start()
+
+    def _on_cmd(self, msg: JointCommand) -> None:
+        self.commands.append((time.monotonic(), msg))
+
+    def _publish_loop(self) -> None:
+        deadline = time.monotonic()
+        while not self._stop:
+            deadline += 0.005
+            time.sleep(max(0.0, deadline - time.monotonic()))
+            if not self.sending:
+                continue
+            js = JointState(name=self.names, position=self.q.tolist(), velocity=[0.0] * 12)
+            js.header.stamp = self.node.get_clock().now().to_msg()
+            imu = Imu()
+            imu.orientation.w = 1.0
+            imu.header.stamp = js.header.stamp
+            self.js_pub.publish(js)
+            self.imu_pub.publish(imu)
+
+    def wait(self, predicate, timeout_s: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            time.sleep(0.02)
+        raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+    def mode(self) -> int | None:
+        return self.status[-1].mode if self.status else None
+
+    def call_set_mode(self, mode: str) -> SetMode.Response:
+        assert self.set_mode.wait_for_service(timeout_sec=10.0), "set_mode service never appeared"
+        future = self.set_mode.call_async(SetMode.Request(mode=mode))
+        self.wait(future.done, 5.0, f"set_mode {mode} reply")
+        return future.result()
+
+    def close(self) -> None:
+        self._stop = True
+        self._pub.join(timeout=1.0)
+        self._executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+@pytest.fixture
+def robot(contract):
+    r = FakeRobot(contract.joint_names)
+    yield r
+    r.close()
+
+
+def test_rate_autostart_and_damping_when_sensors_stop(launcher, robot, tmp_path, contract_factory, linear_policy_writer):
+    path = tmp_path / "policy.onnx"
+    linear_policy_writer(path, _flat_contract(contract_factory))
+    proc = launcher.start("jumper_policy", "controller", params={
+        "policy_path": str(path), "autostart": True, "stand_duration_s": 0.3})
+    robot.wait(lambda: robot.mode() == ControllerStatus.MODE_POLICY, 20.0, f"POLICY mode\n{proc.tail()}")
+    assert robot.status[-1].stage == 1 and robot.status[-1].policy_id != ""
+
+    start = len(robot.commands)
+    time.sleep(2.0)
+    window = robot.commands[start:]
+    assert 80 <= len(window) <= 110, f"{len(window)} commands in 2 s at 50 Hz"
+    last = window[-1][1]
+    assert list(last.joint_names) == list(contract_factory().joint_names)
+    assert np.allclose(last.kp, 35.0) and all(math.isfinite(v) for v in last.position)
+
+    robot.sending = False  # the robot's sensors stop
+    robot.wait(lambda: robot.mode() == ControllerStatus.MODE_DAMPING, 3.0, "DAMPING after sensors stopped")
+    assert "stale" in robot.status[-1].last_trip_reason
+    n = len(robot.commands)
+    time.sleep(0.3)
+    assert len(robot.commands) > n  # still commanding, damping only
+    assert max(robot.commands[-1][1].kp) == 0.0 and min(robot.commands[-1][1].kd) > 0.0
+
+    robot.sending = True  # latched: fresh sensors alone do not leave damping
+    time.sleep(0.3)
+    assert robot.mode() == ControllerStatus.MODE_DAMPING
+    reply = robot.call_set_mode("stand")
+    assert not reply.success and "latched" in reply.message
+    reply = robot.call_set_mode("reset")
+    assert reply.success, reply.message
+    launcher.check_alive()
+
+
+def test_bad_models_are_refused(launcher, robot, tmp_path, contract_factory, linear_policy_writer):
+    wrong = tmp_path / "wrong.onnx"
+    linear_policy_writer(wrong, _flat_contract(contract_factory, stance_leg="RR"))
+    proc = launcher.start("jumper_policy", "controller", name="wrong_model", params={
+        "policy_path": str(wrong), "stand_duration_s": 0.2})
+    corrupt = tmp_path / "corrupt.onnx"
+    corrupt.write_bytes(b"\x08\x01garbage" * 64)
+    bad = launcher.start("jumper_policy", "controller", name="corrupt_model", params={
+        "policy_path": str(corrupt), "topics.set_mode": "/other/set_mode", "topics.joint_command": "/other/joint_command",
+        "topics.controller_status": "/other/controller_status"})
+    robot.wait(lambda: robot.status, 20.0, f"controller status\n{proc.tail()}")
+    assert robot.status[-1].stage == -1 and robot.status[-1].policy_id == ""
+    reply = robot.call_set_mode("stand")
+    assert reply.success, reply.message
+    time.sleep(0.4)
+    reply = robot.call_set_mode("policy")
+    assert not reply.success and "stance_leg: policy has 'RR', controller expects 'FL'" in reply.message
+    assert robot.mode() == ControllerStatus.MODE_STAND
+    time.sleep(0.5)
+    launcher.check_alive()  # both refused models leave the node running (commanding PASSIVE/STAND)
+    assert "policy refused" in proc.tail(200)
+    assert "not a loadable ONNX model" in bad.tail(200)
