@@ -53,8 +53,14 @@ mkdir -p "$STAMPS"
 LOCK_HASH="$(sha <"$LOCK_FILE")"
 if [[ ! -e "$STAMPS/lock-$LOCK_HASH" ]]; then
   log "installing the pinned packages of requirements/lock.txt into .venv (1-2 minutes the first time)"
-  "$VPY" -m pip install --no-input --quiet --progress-bar off -r "$LOCK_FILE" \
-    || die "pip install -r requirements/lock.txt failed (see pip's message above)"
+  # This machine kind's pip configuration names local index folders that do not all exist; pip warns once per
+  # package and folder. Drop those lines, keep everything else (errors included).
+  set +e
+  "$VPY" -m pip install --no-input --quiet --progress-bar off -r "$LOCK_FILE" 2>&1 \
+    | grep -v "^WARNING: Location 'file:.*' is ignored: it is neither a file nor a directory"
+  pip_rc=${PIPESTATUS[0]}
+  set -e
+  [[ $pip_rc -eq 0 ]] || die "pip install -r requirements/lock.txt failed (see pip's message above)"
   # A complete lock installs exactly itself; anything extra came in unpinned.
   "$VPY" "$ROOT/scripts/freeze_lock.py" --check \
     || log "WARNING: .venv differs from requirements/lock.txt (lines above); pin new packages in the lock"
@@ -126,20 +132,21 @@ for pkg in jumper_msgs jumper_sim jumper_policy; do
 done
 
 # What a build depends on. With --symlink-install the Python sources and the data files are symlinked, so editing
-# them needs no rebuild; adding or removing files does (data files are globbed in setup.py), and so does any
-# change to the interfaces, the packaging files, the venv or this script.
+# them needs no rebuild. Adding or removing a top-level Python package or a data file that setup.py globs does
+# (hence the names of those files), and so does any change to the interfaces, the packaging files, the venv or
+# this script.
 build_inputs() {
   cd "$ROOT"
   echo "lock $LOCK_HASH"
   sha256sum scripts/bootstrap.sh
   find jumper_msgs -type f -not -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum
   for pkg in jumper_sim jumper_policy; do
-    sha256sum "$pkg/package.xml" "$pkg/setup.py" "$pkg/setup.cfg"
-    find "$pkg" -not -path '*/__pycache__*' -not -name '*.pyc' | sort
+    sha256sum "$pkg/package.xml" "$pkg/setup.py" "$pkg/setup.cfg" "$pkg/resource/$pkg"
+    find "$pkg" -maxdepth 2 -name __init__.py | sort
   done
-  for dir in config models; do
-    [[ -d "$dir" ]] && find "$dir" -not -path '*/__pycache__*' | sort
-  done
+  [[ -d config ]] && find config -maxdepth 1 \( -name 'sim*.yaml' -o -name 'controller*.yaml' \) | sort
+  [[ -d models/go2 ]] && find models/go2 -maxdepth 1 -type f | sort
+  [[ -d models/policies ]] && find models/policies \( -name '*.onnx' -o -name card.json \) | sort
   true
 }
 BUILD_HASH="$(build_inputs | sha)"

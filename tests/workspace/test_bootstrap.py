@@ -111,13 +111,30 @@ def test_lock_pins_every_line():
 
 
 def test_pure_cores_import_in_a_plain_venv():
+    # cwd="/" below: from the repository root, python -c would find the packages through the cwd instead.
     """Without sourcing ROS, jumper_dev.pth makes the packages importable, and importing them pulls no rclpy."""
     probe = ("import sys, jumper_sim, jumper_policy; "
              "print(jumper_sim.__path__[0]); print(jumper_policy.__path__[0]); print('rclpy' in sys.modules)")
     result = subprocess.run(["env", "-i", f"HOME={os.environ.get('HOME', '/tmp')}", str(VENV / "bin" / "python"),
-                             "-c", probe], capture_output=True, text=True, timeout=120)
+                             "-c", probe], capture_output=True, text=True, timeout=120, cwd="/")
     assert result.returncode == 0, result.stderr
     sim_path, policy_path, rclpy_loaded = result.stdout.split()
     assert pathlib.Path(sim_path) == REPO / "jumper_sim" / "jumper_sim"
     assert pathlib.Path(policy_path) == REPO / "jumper_policy" / "jumper_policy"
     assert rclpy_loaded == "False", "importing jumper_sim / jumper_policy imported rclpy"
+
+
+def test_jumper_train_is_an_editable_install_with_its_console_script():
+    if not (REPO / "jumper_train" / "pyproject.toml").is_file():
+        pytest.skip("jumper_train/pyproject.toml does not exist yet")
+    script = VENV / "bin" / "jumper-train"
+    assert script.is_file() and os.access(script, os.X_OK), f"{script} was not installed"
+    probe = ("import importlib.metadata as m, jumper_train; d = m.distribution('jumper_train'); "
+             "print([e.value for e in d.entry_points if e.name == 'jumper-train'][0]); print(list(jumper_train.__path__)[0])")
+    result = subprocess.run(["env", "-i", f"HOME={os.environ.get('HOME', '/tmp')}", str(VENV / "bin" / "python"),
+                             "-c", probe], capture_output=True, text=True, timeout=120, cwd="/")
+    assert result.returncode == 0, result.stderr
+    entry_point, module_dir = result.stdout.split()
+    assert entry_point == "jumper_train.cli:main"
+    # Editable: the package is the repository's directory, not a copy in site-packages.
+    assert pathlib.Path(module_dir) == REPO / "jumper_train" / "jumper_train", module_dir
