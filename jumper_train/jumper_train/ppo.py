@@ -123,7 +123,7 @@ class PPO:
             n_updates += 1
         out = {k: v / max(n_updates, 1) for k, v in sums.items()}
         out["train/learning_rate"] = self.learning_rate
-        out["train/action_std"] = float(self.policy.log_std.exp().mean())
+        out["train/action_std"] = self.policy.log_std.detach().exp().mean().item()
         return out
 
     def state_dict(self) -> dict:

@@ -48,6 +48,7 @@ class EnvState:
     foot_contact: np.ndarray        # (N, 4) bool, any substep
     contact_groups: tuple[str, ...]  # names of forbidden_contact's columns
     forbidden_contact: np.ndarray   # (N, G) bool, any substep
+    foot_force_w: np.ndarray        # (N, 4, 3) ground force on each foot, world frame
     stance_foot: int                # index into LEGS
     command: np.ndarray             # (N, 3) vx, vy (heading frame, m/s), wz (rad/s)
     goal_w: np.ndarray              # (N, 2) world xy of the goal
@@ -60,9 +61,17 @@ class EnvState:
 
 @dataclasses.dataclass(frozen=True)
 class TermConfig:
+    """name: the log name (reward/<name>); term: the registered function, defaults to name (lets one function
+    appear twice, e.g. a strong rear-leg pose term and a weak all-leg joint deviation)."""
+
     name: str
     weight: float = 1.0
     params: dict[str, Any] = dataclasses.field(default_factory=dict)
+    term: str | None = None
+
+    @property
+    def function(self) -> str:
+        return self.term or self.name
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,9 +144,10 @@ class RewardManager:
         names = [t.name for t in terms]
         if len(set(names)) != len(names):
             raise ValueError(f"reward terms repeat: {names}")
-        resolved = [(t.name, float(t.weight), _resolve(REWARDS, "reward", t.name, t.params)) for t in terms]
+        resolved = [(t.name, float(t.weight), REWARDS[t.function].fn if t.function in REWARDS else None,
+                     _resolve(REWARDS, "reward", t.function, t.params)) for t in terms]
         # weight 0 disables a term, but its name and params were still checked above
-        self.terms = [(name, w, REWARDS[name].fn, params) for name, w, params in resolved if w != 0.0]
+        self.terms = [r for r in resolved if r[1] != 0.0]
         self.names = [t[0] for t in self.terms]
 
     def compute(self, s: EnvState) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -181,7 +191,7 @@ class TerminationManager:
 def validate_terms(rewards: tuple[TermConfig, ...], terminations: tuple[TerminationConfig, ...]) -> None:
     """Fail at start-up on unknown names or parameters (the managers do the same; this names the config)."""
     for t in rewards:
-        _resolve(REWARDS, "reward", t.name, t.params)
+        _resolve(REWARDS, "reward", t.function, t.params)
     for t in terminations:
         _resolve(TERMINATIONS, "termination", t.name, t.params)
 
@@ -360,6 +370,13 @@ def non_stance_contact_count(s: EnvState):
     """Feet other than the designated stance foot touching the ground (the monopedal contact penalty)."""
     m = np.arange(4) != s.stance_foot
     return np.sum(s.foot_contact[:, m], axis=1).astype(np.float64)
+
+
+@reward("stumble")
+def stumble(s: EnvState, ratio: float = 4.0):
+    """1{exists foot with |F_xy| > ratio |F_z|}: a foot hitting a vertical surface."""
+    f = s.foot_force_w
+    return np.any(np.linalg.norm(f[..., :2], axis=-1) > ratio * np.abs(f[..., 2]), axis=1).astype(np.float64)
 
 
 @reward("feet_edge")

@@ -1,0 +1,56 @@
+# Stage 0: the bipedal prior. Handstand on the FRONT legs, rear legs in the air (paper Sec. III-B: pi^(0)).
+# The body pitches nose-down: body x points to the ground, so gravity in the base frame is +x (g_target (1,0,0))
+# and Playground's orientation kernel (0.5 (x_body . -z) + 0.5)^2 is 1 in exactly that pose.
+# Plain PPO (no guide). Rewards: Playground Go1 Handstand + paper Table I posture/smoothness terms.
+stage: 0
+iterations: 3000
+seed: 1
+checkpoint_every_s: 300
+env:
+  n_envs: 512
+  n_threads: 2
+  episode_length_s: 10.0          # 500 steps at 50 Hz (Playground Handstand)
+  physics: {timestep_s: 0.004, decimation: 5, kp: 35.0, kd: 0.5}   # 250 Hz physics, 50 Hz control
+  stance_leg: FL
+  action_scale: 0.3               # Playground Handstand
+  action_clip: 10.0
+  observation:                    # o_prop (45), paper Sec. V-B
+    - {name: base_ang_vel, scale: 0.25}
+    - {name: projected_gravity}
+    - {name: velocity_command}
+    - {name: joint_pos_rel}
+    - {name: joint_vel, scale: 0.05}
+    - {name: last_action}
+  privileged_critic: true
+  commands: {type: velocity, zero_fraction: 1.0}
+  init: {joint_noise_rad: 0.05, yaw_range_rad: 3.14159, random_initial_episode_step: true}
+  envelope: {max_roll_rad: 1.0, min_pitch_rad: -0.5, max_pitch_rad: 2.4, min_base_height_m: 0.08, max_base_height_m: 1.0}
+  rewards:
+    # Playground Go1 Handstand
+    - {name: base_height_exp, weight: 1.0, params: {target_m: 0.55}}
+    - {name: handstand_orientation_sq, weight: 1.0}
+    - {name: feet_contact_count, weight: -0.1, params: {legs: [RR, RL]}}
+    - {name: joint_limits_l1, weight: -0.5}
+    - {name: rear_pose_l2, term: joint_deviation_l2, weight: -0.1, params: {legs: [RR, RL]}}
+    # paper Table I: task (termination), posture, smoothness and contact terms
+    - {name: termination, weight: -200.0}
+    - {name: lin_vel_z_l2, weight: -0.5}
+    - {name: ang_vel_xy_l2, weight: -0.05}
+    - {name: orientation_l2, weight: -1.0, params: {gravity_target: [1.0, 0.0, 0.0]}}
+    - {name: joint_torques_l2, weight: -1.0e-5}
+    - {name: action_rate_l2, weight: -0.01}
+    - {name: action_smoothness_l2, weight: -0.01}
+    - {name: joint_power_l1, weight: -2.0e-5}
+    - {name: joint_acc_l2, weight: -2.5e-7}
+    - {name: collision_count, weight: -10.0}
+  terminations:
+    - {name: bad_orientation, params: {min_up_z: -0.25}}
+    - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, FR_thigh, FL_thigh, FR_calf, FL_calf]}}
+ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
+      learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0}
+network: {actor_hidden: [512, 256, 128], critic_hidden: [512, 256, 128], activation: elu, init_noise_std: 1.0}
+jumpstart:
+  patch_len: 25          # env steps per patch = steps per env per iteration (paper: 25)
+  n0_patches: 0          # stage 0 has no guide
+  m_paper_iterations: 300
+  n_paper_envs: 4096

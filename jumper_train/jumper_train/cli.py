@@ -1,0 +1,158 @@
+"""jumper-train: train, evaluate and export the JumpER policies (stage 0 handstand prior -> stage 3 goal reaching)."""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import sys
+
+DEFAULT_CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
+
+BASELINE_HELP = """training variant (paper Table II), flags on the same configs:
+  jumper            JumpER: frozen --guide acts in the first n_t patches of every episode, fresh learner (default)
+  scratch           vanilla PPO from scratch: no guide
+  pretrained        PPO (pre): learner initialised from --guide (a checkpoint.pt), no guide actions
+  dense             PPO (dense): no guide, the config's dense_rewards added
+  dense-pretrained  PPO (dense + pre): both of the above"""
+
+
+def _add_stage_parser(sub) -> None:
+    p = sub.add_parser("stage", help="train one stage", formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Train one curriculum stage with PPO (+ jump-start guide from stage 1 on).\n\n"
+                                   "example: jumper-train stage 0 --out runs/stage0\n"
+                                   "         jumper-train stage 1 --guide runs/stage0/policy.onnx --out runs/stage1",
+                       epilog=BASELINE_HELP)
+    p.add_argument("stage", type=int, choices=(0, 1, 2, 3))
+    p.add_argument("--config", type=pathlib.Path, help="stage YAML (default config/train/stage<N>.yaml)")
+    p.add_argument("--guide", help="previous stage's policy (.onnx export or .pt checkpoint)")
+    p.add_argument("--resume", help="checkpoint.pt to continue from (networks, optimiser, env, curriculum, RNG)")
+    p.add_argument("--envs", type=int, help="number of parallel envs (overrides env.n_envs)")
+    p.add_argument("--iterations", type=int, help="total PPO iterations (overrides iterations)")
+    p.add_argument("--seed", type=int, help="random seed (overrides seed)")
+    p.add_argument("--baseline", choices=("jumper", "scratch", "pretrained", "dense", "dense-pretrained"))
+    p.add_argument("--no-progress", action="store_true", help="no tqdm bar (logs still go to TensorBoard)")
+    p.add_argument("--out", required=True, type=pathlib.Path, help="run directory")
+
+
+def _load_cfg(args, stage: int):
+    from .config import load_train_config, with_overrides
+
+    path = args.config or DEFAULT_CONFIG_DIR / f"stage{stage}.yaml"
+    cfg = load_train_config(path)
+    if cfg.stage != stage:
+        raise SystemExit(f"error: {path} is a stage-{cfg.stage} config, not stage {stage}")
+    return with_overrides(cfg, n_envs=args.envs, iterations=args.iterations, seed=args.seed, baseline=args.baseline)
+
+
+def _threads(cfg) -> None:
+    import torch
+
+    torch.set_num_threads(max(1, cfg.env.n_threads))
+
+
+def cmd_stage(args) -> int:
+    from .checkpoint import load_checkpoint
+    from .config import train_config_from_dict, with_overrides
+    from .export import export_run
+    from .runner import Runner
+
+    if args.resume and not args.config:
+        ckpt = load_checkpoint(args.resume)
+        cfg = with_overrides(train_config_from_dict(ckpt["config"]), iterations=args.iterations)
+        if args.envs or args.seed is not None:
+            raise SystemExit("error: --envs/--seed cannot change on --resume (the saved env state fixes them)")
+    else:
+        cfg = _load_cfg(args, args.stage)
+    _threads(cfg)
+    runner = Runner(cfg, args.out, guide=args.guide, resume=args.resume, progress=not args.no_progress)
+    ckpt = runner.learn()
+    if runner.iteration >= cfg.iterations:
+        onnx_path = export_run(ckpt, args.out / "policy.onnx")
+        print(f"exported {onnx_path} (verified against torch)")
+    print(f"checkpoint {ckpt} at iteration {runner.iteration}")
+    return 0
+
+
+def cmd_pipeline(args) -> int:
+    from .export import export_run
+    from .runner import Runner
+
+    guide = args.guide
+    for stage in range(args.start, 4):
+        stage_args = argparse.Namespace(config=None, envs=args.envs, iterations=args.iterations, seed=args.seed,
+                                        baseline=None)
+        cfg = _load_cfg(stage_args, stage)
+        _threads(cfg)
+        out = args.out / f"stage{stage}"
+        runner = Runner(cfg, out, guide=guide if stage > 0 else None, progress=not args.no_progress)
+        ckpt = runner.learn()
+        if runner.iteration < cfg.iterations:
+            print(f"stage {stage} interrupted at iteration {runner.iteration}; resume with "
+                  f"jumper-train stage {stage} --resume {ckpt} --out {out}")
+            return 1
+        guide = str(export_run(ckpt, out / "policy.onnx"))
+        print(f"stage {stage} done: {guide}")
+    return 0
+
+
+def cmd_export(args) -> int:
+    from .export import export_run
+
+    path = export_run(args.checkpoint, args.out)
+    print(f"exported {path} (verified against torch)")
+    return 0
+
+
+def cmd_eval(args) -> int:
+    from .eval import evaluate, write_report
+
+    result = evaluate(args.policy, terrain=args.terrain, level=args.level, episodes=args.episodes,
+                      config=args.config, seed=args.seed, n_envs=args.envs)
+    json_path, md_path = write_report(result, args.out)
+    print(md_path.read_text())
+    print(f"wrote {json_path} and {md_path}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="jumper-train", formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     description=__doc__ + "\n\nstages: 0 handstand prior, 1 monopedal flat "
+                                     "(T1/T2), 2 + heightmaps (T3/T4), 3 goal reaching (T5/T6)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    _add_stage_parser(sub)
+
+    p = sub.add_parser("pipeline", help="stage 0 -> 3, each result the next stage's frozen guide")
+    p.add_argument("--start", type=int, default=0, choices=(0, 1, 2, 3), help="first stage (needs --guide if > 0)")
+    p.add_argument("--guide", help="guide for the first stage when --start > 0")
+    p.add_argument("--envs", type=int)
+    p.add_argument("--iterations", type=int, help="iterations per stage")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--out", required=True, type=pathlib.Path)
+
+    p = sub.add_parser("export", help="checkpoint.pt -> policy.onnx (normaliser inside, contract in metadata)")
+    p.add_argument("checkpoint")
+    p.add_argument("--out", required=True, type=pathlib.Path)
+
+    p = sub.add_parser("eval", help="paper Table II metrics on held-out seeds -> JSON + markdown")
+    p.add_argument("policy", help="policy.onnx")
+    p.add_argument("--terrain", default="flat", help="flat or a jumper_sim terrain kind (T3_rough, T5_gap, ...)")
+    p.add_argument("--level", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--config", type=pathlib.Path, help="stage YAML (default: the policy's stage)")
+    p.add_argument("--envs", type=int, default=None, help="parallel envs (default min(episodes, 64))")
+    p.add_argument("--seed", type=int, default=10_000, help="held-out seed (training uses small seeds)")
+    p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"))
+
+    args = parser.parse_args(argv)
+    handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval}
+    try:
+        return handlers[args.command](args)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"jumper-train {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

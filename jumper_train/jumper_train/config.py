@@ -1,0 +1,191 @@
+"""The trainer's typed, frozen configuration (config/train/stage{0,1,2,3}.yaml); unknown keys fail at start-up."""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import pathlib
+from typing import Any
+
+from .configio import ConfigError, from_dict, load_yaml, to_dict
+from .curriculum import CurriculumConfig
+from .jumpstart import JumpStartConfig
+from .networks import NetworkConfig
+from .ppo import PPOConfig
+from .terms import TermConfig, TerminationConfig, validate_terms
+
+
+@dataclasses.dataclass(frozen=True)
+class ObsTermConfig:
+    """One observation term of the contract; its size follows from the registry (joints, grids)."""
+
+    name: str
+    scale: float = 1.0
+    clip: float | None = None
+    history: int = 1
+    params: dict[str, float] = dataclasses.field(default_factory=dict)
+
+
+@dataclasses.dataclass(frozen=True)
+class GridConfig:
+    rows: int
+    cols: int
+    resolution_m: float
+    offset_x_m: float = 0.0
+    offset_y_m: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvelopeConfig:
+    """Written into the contract for the controller's supervisor (see jumper_policy.contract.SafetyEnvelope)."""
+
+    max_roll_rad: float = 1.0
+    min_pitch_rad: float = -0.5
+    max_pitch_rad: float = 2.2
+    min_base_height_m: float = 0.08
+    max_base_height_m: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class CommandConfig:
+    """Velocity commands (heading frame) or goals. zero_fraction of the envs get a zero command (T1 balancing)."""
+
+    type: str = "velocity"
+    zero_fraction: float = 1.0
+    lin_vel_x_mps: tuple[float, float] = (0.0, 0.0)
+    lin_vel_y_mps: tuple[float, float] = (0.0, 0.0)
+    ang_vel_z_radps: tuple[float, float] = (0.0, 0.0)
+    resample_s: float = 10.0
+    goal_speed_mps: float = 0.5          # v_cmd of the goal reward; also the speed of the guide's velocity command
+    goal_radius_m: float = 0.3
+    heading_gain: float = 1.0            # guide's yaw-rate command = gain * yaw error to the goal (goal mode)
+
+    def __post_init__(self):
+        if self.type not in ("velocity", "goal"):
+            raise ConfigError(f"commands.type {self.type!r} must be 'velocity' or 'goal'")
+        if not 0.0 <= self.zero_fraction <= 1.0:
+            raise ConfigError("commands.zero_fraction must be in [0, 1]")
+        for name in ("lin_vel_x_mps", "lin_vel_y_mps", "ang_vel_z_radps"):
+            lo, hi = getattr(self, name)
+            if lo > hi:
+                raise ConfigError(f"commands.{name}: low {lo} > high {hi}")
+        if self.resample_s <= 0 or self.goal_speed_mps <= 0:
+            raise ConfigError("commands.resample_s and goal_speed_mps must be > 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class TerrainConfig:
+    """kinds empty: flat plane (stages 0, 1). Else a playground of tiles: rows = levels, columns = kinds."""
+
+    kinds: tuple[str, ...] = ()
+    seed: int = 0
+    params: dict[str, Any] = dataclasses.field(default_factory=dict)  # passed to jumper_sim.terrain's config
+
+
+@dataclasses.dataclass(frozen=True)
+class InitConfig:
+    joint_noise_rad: float = 0.05     # Playground: initial joints +- 0.05
+    yaw_range_rad: float = math.pi    # heading drawn from U(-r, r)
+    xy_noise_m: float = 0.0
+    # Spread the first episodes over the episode length so that time-outs do not arrive in lock-step (rsl_rl).
+    # Guided stages keep it off: the guide's patches count from a real reset (the stand-up).
+    random_initial_episode_step: bool = True
+
+
+@dataclasses.dataclass(frozen=True)
+class RandomizationConfig:
+    """Playground Go1 Handstand's domain randomisation, per env through BatchedSim's per-env model fields."""
+
+    enabled: bool = True
+    floor_friction: tuple[float, float] = (0.4, 1.0)
+    link_mass_scale: tuple[float, float] = (0.9, 1.1)
+    torso_mass_add_kg: tuple[float, float] = (-1.0, 1.0)
+    armature_scale: tuple[float, float] = (1.0, 1.05)
+    frictionloss_scale: tuple[float, float] = (0.9, 1.1)
+
+
+@dataclasses.dataclass(frozen=True)
+class MetricsConfig:
+    """Parameters of the paper Table II metrics (see eval.py for the definitions)."""
+
+    rear_target_height_m: float = 0.5
+    front_target_height_m: float = 0.15
+    min_progress_fraction: float = 0.5   # velocity stages: success needs this share of the commanded distance
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    n_envs: int = 512
+    n_threads: int = 2
+    backend: str = "mujoco"
+    episode_length_s: float = 10.0
+    physics: dict[str, Any] = dataclasses.field(default_factory=dict)  # jumper_sim.config.PhysicsConfig keys
+    stance_leg: str = "FL"
+    action_scale: float = 0.3
+    action_clip: float = 10.0
+    observation: tuple[ObsTermConfig, ...] = ()
+    privileged_critic: bool = True
+    height_grid_body: GridConfig | None = None
+    height_grid_foot: GridConfig | None = None
+    rewards: tuple[TermConfig, ...] = ()
+    terminations: tuple[TerminationConfig, ...] = ()
+    commands: CommandConfig = CommandConfig()
+    terrain: TerrainConfig = TerrainConfig()
+    curriculum: CurriculumConfig = CurriculumConfig()
+    init: InitConfig = InitConfig()
+    randomization: RandomizationConfig = RandomizationConfig()
+    envelope: EnvelopeConfig = EnvelopeConfig()
+    metrics: MetricsConfig = MetricsConfig()
+
+    def __post_init__(self):
+        if self.n_envs < 1 or self.n_threads < 1:
+            raise ConfigError("env.n_envs and env.n_threads must be >= 1")
+        if self.stance_leg not in ("FR", "FL", "RR", "RL"):
+            raise ConfigError(f"env.stance_leg {self.stance_leg!r} must be one of FR, FL, RR, RL")
+        if not self.observation:
+            raise ConfigError("env.observation: at least one observation term is required")
+        validate_terms(self.rewards, self.terminations)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    stage: int
+    iterations: int = 1000
+    seed: int = 1
+    env: EnvConfig = EnvConfig(observation=(ObsTermConfig("projected_gravity"),))
+    ppo: PPOConfig = PPOConfig()
+    network: NetworkConfig = NetworkConfig()
+    jumpstart: JumpStartConfig = JumpStartConfig()
+    checkpoint_every_s: float = 300.0
+    baseline: str = "jumper"  # jumper | scratch | pretrained | dense | dense-pretrained (see cli --help)
+    dense_rewards: tuple[TermConfig, ...] = ()  # added to env.rewards by the dense baselines
+
+    def __post_init__(self):
+        if self.stage not in (0, 1, 2, 3):
+            raise ConfigError(f"stage must be 0..3, got {self.stage}")
+        if self.baseline not in BASELINES:
+            raise ConfigError(f"baseline {self.baseline!r} not in {BASELINES}")
+        validate_terms(self.dense_rewards, ())
+
+    def hash(self) -> str:
+        return hashlib.sha256(json.dumps(to_dict(self), sort_keys=True).encode()).hexdigest()[:16]
+
+
+BASELINES = ("jumper", "scratch", "pretrained", "dense", "dense-pretrained")
+
+
+def load_train_config(path: str | pathlib.Path) -> TrainConfig:
+    return load_yaml(TrainConfig, path)
+
+
+def train_config_from_dict(data: dict) -> TrainConfig:
+    return from_dict(TrainConfig, data)
+
+
+def with_overrides(cfg: TrainConfig, *, n_envs: int | None = None, iterations: int | None = None,
+                   seed: int | None = None, baseline: str | None = None) -> TrainConfig:
+    env = cfg.env if n_envs is None else dataclasses.replace(cfg.env, n_envs=n_envs)
+    return dataclasses.replace(cfg, env=env, iterations=cfg.iterations if iterations is None else iterations,
+                               seed=cfg.seed if seed is None else seed,
+                               baseline=cfg.baseline if baseline is None else baseline)

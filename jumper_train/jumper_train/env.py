@@ -1,0 +1,449 @@
+"""The batched training env: N Go2s on a `Backend`, observations through jumper_policy's builder (the same function
+the controller calls), rewards and terminations from the term tables, terrain curriculum, vectorised over N.
+
+Heading frame: a handstand has its body x axis vertical, where the usual yaw (body x projected on the ground)
+is undefined. We use the heading of (body_x + body_z) projected on the ground: it equals the usual yaw when
+standing, stays continuous while the robot pitches nose-down, and is the direction its back faces in the
+handstand. Commands, goal_b and the heightmap grids are expressed in this frame.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from jumper_policy.contract import (CONTRACT_VERSION, GridSpec, ObservationTerm, PolicyContract, Provenance,
+                                    SafetyEnvelope)
+from jumper_policy.observations import TERMS as OBS_TERMS
+from jumper_policy.observations import ObservationBuilder, ObservationInputs, TermContext, action_to_joint_targets
+from jumper_sim import robot, rotations
+from jumper_sim.config import PhysicsConfig, from_mapping
+
+from .backend import make_backend
+from .config import EnvConfig, GridConfig
+from .curriculum import Curriculum
+from .terms import EnvState, RewardManager, TerminationManager, track_lin_vel_exp
+
+LEGS = robot.LEG_NAMES
+REAR_FEET = np.array([LEGS.index("RR"), LEGS.index("RL")])
+N_PRIVILEGED = 3 + 1 + 4 + 4  # base_lin_vel_b, base height, foot contacts, foot heights
+
+
+def heading_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
+    """atan2 of the ground projection of body_x + body_z (see the module docstring)."""
+    x_w = rotations.quat_rotate(quat_wxyz, np.broadcast_to([1.0, 0.0, 0.0], quat_wxyz.shape[:-1] + (3,)))
+    z_w = rotations.quat_rotate(quat_wxyz, np.broadcast_to([0.0, 0.0, 1.0], quat_wxyz.shape[:-1] + (3,)))
+    h = x_w + z_w
+    return np.arctan2(h[..., 1], h[..., 0])
+
+
+def grid_points_local(grid: GridSpec) -> np.ndarray:
+    """(P, 2) heading-frame xy of a grid's points: row-major, x along rows (forward), y along cols."""
+    xs = (np.arange(grid.rows) - 0.5 * (grid.rows - 1)) * grid.resolution_m + grid.offset_x_m
+    ys = (np.arange(grid.cols) - 0.5 * (grid.cols - 1)) * grid.resolution_m + grid.offset_y_m
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    return np.stack((gx.ravel(), gy.ravel()), axis=1)
+
+
+def _grid(cfg: GridConfig | None) -> GridSpec | None:
+    return None if cfg is None else GridSpec(cfg.rows, cfg.cols, cfg.resolution_m, cfg.offset_x_m, cfg.offset_y_m)
+
+
+@dataclasses.dataclass
+class StepResult:
+    obs: np.ndarray               # (N, D) after resets
+    critic_obs: np.ndarray        # (N, Dc) after resets
+    reward: np.ndarray            # (N,)
+    done: np.ndarray              # (N,) bool: episode ended this step (any reason)
+    time_out: np.ndarray          # (N,) bool: ended by the time limit only (bootstrap)
+    terminal_critic_obs: np.ndarray  # (N, Dc) critic obs of the state the episode ended in (before reset)
+    reward_terms: dict[str, np.ndarray]
+    episodes: list[dict[str, Any]]  # one record per finished episode
+
+
+class JumperEnv:
+    def __init__(self, cfg: EnvConfig, stage: int, seed: int, extra_grids: tuple[GridSpec | None, ...] = ()):
+        self.cfg = cfg
+        self.stage = stage
+        self.n = cfg.n_envs
+        self.rng = np.random.default_rng(seed)
+        self.physics: PhysicsConfig = from_mapping(PhysicsConfig, cfg.physics)
+        self.stance_foot = LEGS.index(cfg.stance_leg)
+        self.grid_body = _grid(cfg.height_grid_body)
+        self.grid_foot = _grid(cfg.height_grid_foot)
+
+        self.playground = None
+        height_field = None
+        if cfg.terrain.kinds:
+            from jumper_sim.terrain import TerrainConfig as SimTerrainConfig, make_playground
+
+            tcfg = from_mapping(SimTerrainConfig, cfg.terrain.params)
+            self.playground = make_playground(cfg.terrain.kinds, cfg.curriculum.n_levels, cfg.terrain.seed, tcfg)
+            height_field = self.playground.height_field
+        self.height_field = height_field
+        self.backend = make_backend(cfg.backend, self.physics, height_field, self.n, cfg.n_threads)
+        self.dt = self.backend.control_dt_s
+        self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))
+        if cfg.randomization.enabled:
+            self.backend.randomize(self.rng, cfg.randomization)
+
+        self.contract = self._make_contract()
+        self.builder = ObservationBuilder.from_contract(self.contract)
+        self.history = self.builder.make_history(self.n) if self.builder.needs_history else None
+        # the critic sees the current values of the same terms (no history) plus privileged state
+        critic_terms = tuple(dataclasses.replace(t, history=1) for t in self.contract.observation_terms)
+        self.critic_builder = ObservationBuilder(critic_terms, self.contract.default_joint_pos,
+                                                 self.grid_body, self.grid_foot)
+        self.obs_dim = self.builder.obs_dim
+        self.critic_obs_dim = self.critic_builder.obs_dim + (N_PRIVILEGED if cfg.privileged_critic else 0)
+        self._grid_local = {g: grid_points_local(g) for g in (self.grid_body, self.grid_foot) + tuple(extra_grids)
+                            if g is not None}
+
+        self.rewards = RewardManager(cfg.rewards)
+        self.terminations = TerminationManager(cfg.terminations)
+        self.curriculum = Curriculum(cfg.curriculum, self.n, self.rng)
+        n_kinds = len(cfg.terrain.kinds) if cfg.terrain.kinds else 1
+        self.kind_ids = np.arange(self.n) % n_kinds
+
+        j = robot.N_JOINTS
+        self.default_joint_pos = np.asarray(robot.DEFAULT_JOINT_POS, dtype=np.float64)
+        self.episode_step = np.zeros(self.n, dtype=np.int64)
+        self.action = np.zeros((self.n, j))
+        self.last_action = np.zeros((self.n, j))
+        self.last_last_action = np.zeros((self.n, j))
+        self.prev_joint_vel = np.zeros((self.n, j))
+        self.command = np.zeros((self.n, 3))
+        self.command_timer = np.zeros(self.n)
+        self.origin_w = np.zeros((self.n, 3))
+        self.goal_w = np.zeros((self.n, 2))
+        self.goal_start_dist = np.ones(self.n)
+        self.episode_sums = {name: np.zeros(self.n) for name in self.rewards.names}
+        self.episode_return = np.zeros(self.n)
+        self.metric_sums = {k: np.zeros(self.n) for k in ("rear_air", "front_air", "base_contact", "mono_contact",
+                                                          "mono_steps", "track_vel", "distance")}
+        self.initial_episode_step = np.zeros(self.n, dtype=np.int64)
+
+    # ----------------------------------------------------------------------------------------------- set-up
+    def _make_contract(self) -> PolicyContract:
+        cfg = self.cfg
+        ctx = TermContext(n_joints=robot.N_JOINTS, grid_body=self.grid_body, grid_foot=self.grid_foot)
+        terms = []
+        for t in cfg.observation:
+            if t.name not in OBS_TERMS:
+                raise ValueError(f"env.observation: unknown term {t.name!r}; known: {sorted(OBS_TERMS)}")
+            size = OBS_TERMS[t.name].size(ctx)
+            if size is None:
+                raise ValueError(f"env.observation: term {t.name!r} needs {OBS_TERMS[t.name].needs}")
+            terms.append(ObservationTerm(t.name, size, t.scale, t.clip, t.history, tuple(t.params.items())))
+        e = cfg.envelope
+        return PolicyContract(
+            version=CONTRACT_VERSION, stage=self.stage, command_type=cfg.commands.type, stance_leg=cfg.stance_leg,
+            observation_terms=tuple(terms), joint_names=robot.JOINT_NAMES,
+            default_joint_pos=tuple(robot.DEFAULT_JOINT_POS), action_scale=(cfg.action_scale,) * robot.N_JOINTS,
+            action_offset=tuple(robot.DEFAULT_JOINT_POS), action_clip=cfg.action_clip,
+            kp=(self.physics.kp,) * robot.N_JOINTS, kd=(self.physics.kd,) * robot.N_JOINTS,
+            control_period_s=self.physics.control_period_s, height_grid_body=self.grid_body,
+            height_grid_foot=self.grid_foot,
+            envelope=SafetyEnvelope(e.max_roll_rad, e.min_pitch_rad, e.max_pitch_rad, e.min_base_height_m,
+                                    e.max_base_height_m),
+            provenance=Provenance(config_hash="", iteration=0, env_steps=0, created_utc=""))
+
+    def terrain_height(self, xy: np.ndarray) -> np.ndarray:
+        if self.height_field is None:
+            return np.zeros(xy.shape[:-1])
+        return self.height_field.sample(xy)
+
+    # ----------------------------------------------------------------------------------------------- resets
+    def reset(self) -> tuple[np.ndarray, np.ndarray]:
+        """Reset every env; returns (obs, critic_obs)."""
+        ids = np.arange(self.n)
+        self._reset_envs(ids)
+        if self.cfg.init.random_initial_episode_step:
+            self.episode_step[:] = self.rng.integers(0, self.max_episode_steps, size=self.n)
+        self.initial_episode_step = self.episode_step.copy()
+        if self.history is not None:
+            self.history.reset()
+        return self._observe()
+
+    def _reset_envs(self, ids: np.ndarray) -> None:
+        if ids.size == 0:
+            return
+        k = ids.size
+        init = self.cfg.init
+        if self.playground is not None:
+            level = np.round(self.curriculum.level[ids]).astype(np.int64)
+            xy = self.playground.origins_for(level, self.kind_ids[ids])
+            goal_xy, _ = self.playground.goals_for(level, self.kind_ids[ids])
+        else:
+            xy = np.zeros((k, 2))
+            goal_xy = np.zeros((k, 2))
+        xy = xy + self.rng.uniform(-init.xy_noise_m, init.xy_noise_m, size=(k, 2))
+        ground = self.terrain_height(xy)
+        self.origin_w[ids] = np.column_stack((xy, ground))
+        # tiles run along +x, so terrain stages configure a small yaw range; flat stages any heading
+        yaw = self.rng.uniform(-init.yaw_range_rad, init.yaw_range_rad, size=k)
+        qpos = np.tile(self.backend.home_qpos(), (k, 1))
+        ix = self.backend.index
+        qpos[:, ix.root_qpos:ix.root_qpos + 2] = xy
+        qpos[:, ix.root_qpos + 2] = ground + robot.DEFAULT_BASE_HEIGHT_M
+        qpos[:, ix.root_qpos + 3:ix.root_qpos + 7] = np.column_stack(
+            (np.cos(yaw / 2), np.zeros(k), np.zeros(k), np.sin(yaw / 2)))
+        qpos[:, ix.joint_qpos] = self.default_joint_pos + self.rng.uniform(
+            -init.joint_noise_rad, init.joint_noise_rad, size=(k, robot.N_JOINTS))
+        self.backend.set_state(ids, qpos)
+        self.episode_step[ids] = 0
+        self.action[ids] = 0.0
+        self.last_action[ids] = 0.0
+        self.last_last_action[ids] = 0.0
+        self.prev_joint_vel[ids] = 0.0
+        self.goal_w[ids] = goal_xy
+        self.goal_start_dist[ids] = np.maximum(np.linalg.norm(goal_xy - xy, axis=1), 1e-6)
+        self._resample_commands(ids)
+        for v in self.episode_sums.values():
+            v[ids] = 0.0
+        for v in self.metric_sums.values():
+            v[ids] = 0.0
+        self.episode_return[ids] = 0.0
+        self.initial_episode_step[ids] = 0
+        if self.history is not None:
+            self.history.reset(ids)
+
+    def _resample_commands(self, ids: np.ndarray) -> None:
+        c = self.cfg.commands
+        k = ids.size
+        if c.type == "velocity":
+            cmd = np.column_stack((self.rng.uniform(*c.lin_vel_x_mps, size=k), self.rng.uniform(*c.lin_vel_y_mps, size=k),
+                                   self.rng.uniform(*c.ang_vel_z_radps, size=k)))
+            cmd[self.rng.random(k) < c.zero_fraction] = 0.0
+            self.command[ids] = cmd
+        self.command_timer[ids] = c.resample_s
+
+    # ------------------------------------------------------------------------------------------------- step
+    def heading(self) -> np.ndarray:
+        return heading_yaw(self.backend.base_quat_wxyz)
+
+    def _goal_b(self, yaw: np.ndarray) -> np.ndarray:
+        d = self.goal_w - self.backend.base_pos_w[:, :2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], np.linalg.norm(d, axis=1)))
+
+    def _guide_velocity_command(self, goal_b: np.ndarray) -> np.ndarray:
+        """Goal mode: the velocity command a velocity-tracking guide gets, towards the goal at goal_speed."""
+        c = self.cfg.commands
+        direction = goal_b[:, :2] / np.maximum(goal_b[:, 2:3], 1e-6)
+        yaw_err = np.arctan2(goal_b[:, 1], goal_b[:, 0])
+        wz = np.clip(c.heading_gain * yaw_err, *c.ang_vel_z_radps) if c.ang_vel_z_radps != (0.0, 0.0) else 0 * yaw_err
+        return np.column_stack((c.goal_speed_mps * direction, wz))
+
+    def heightmap(self, grid: GridSpec, anchor_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """(N, P) terrain height minus base height at the grid points around anchor_xy, heading-aligned."""
+        local = self._grid_local[grid]
+        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        wx = anchor_xy[:, :1] + c * local[None, :, 0] - s * local[None, :, 1]
+        wy = anchor_xy[:, 1:2] + s * local[None, :, 0] + c * local[None, :, 1]
+        return self.terrain_height(np.stack((wx, wy), axis=-1)) - self.backend.base_pos_w[:, 2:3]
+
+    def observation_inputs(self, grid_body: GridSpec | None = None, grid_foot: GridSpec | None = None
+                           ) -> ObservationInputs:
+        """Raw state for an observation builder; heightmaps sampled on the given grids (default: the learner's)."""
+        b = self.backend
+        yaw = self.heading()
+        grid_body = grid_body or self.grid_body
+        grid_foot = grid_foot or self.grid_foot
+        goal_b = self._goal_b(yaw)
+        command = self.command if self.cfg.commands.type == "velocity" else self._guide_velocity_command(goal_b)
+        return ObservationInputs(
+            base_ang_vel_b=b.base_ang_vel_b, base_quat_wxyz=b.base_quat_wxyz, base_lin_vel_b=b.base_lin_vel_b,
+            joint_pos=b.joint_pos, joint_vel=b.joint_vel, last_action=self.action, velocity_command=command,
+            goal_b=goal_b,
+            height_body=None if grid_body is None else self.heightmap(grid_body, b.base_pos_w[:, :2], yaw),
+            height_foot=None if grid_foot is None else self.heightmap(
+                grid_foot, b.foot_pos_w[:, self.stance_foot, :2], yaw))
+
+    def _privileged(self) -> np.ndarray:
+        b = self.backend
+        base_h = b.base_pos_w[:, 2] - self.terrain_height(b.base_pos_w[:, :2])
+        foot_h = b.foot_pos_w[:, :, 2] - self.terrain_height(b.foot_pos_w[:, :, :2])
+        return np.column_stack((b.base_lin_vel_b, base_h, b.foot_contact.astype(np.float64), foot_h))
+
+    def _observe(self) -> tuple[np.ndarray, np.ndarray]:
+        inputs = self.observation_inputs()
+        self.last_obs = self.builder.build(inputs, self.history)
+        self.last_critic_obs = self._critic_obs(inputs)
+        return self.last_obs, self.last_critic_obs
+
+    def _critic_obs(self, inputs: ObservationInputs) -> np.ndarray:
+        critic = self.critic_builder.build(inputs)
+        if self.cfg.privileged_critic:
+            critic = np.concatenate((critic, self._privileged().astype(np.float32)), axis=1)
+        return critic
+
+    def _state(self) -> EnvState:
+        b = self.backend
+        quat = b.base_quat_wxyz
+        yaw = heading_yaw(quat)
+        c, s = np.cos(yaw), np.sin(yaw)
+        v = b.base_lin_vel_w
+        v_h = np.column_stack((c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]))
+        ones = np.ones(self.n)
+        zeros = np.zeros(self.n)
+        body_x = rotations.quat_rotate(quat, np.column_stack((ones, zeros, zeros)))
+        body_z = rotations.quat_rotate(quat, np.column_stack((zeros, zeros, ones)))
+        foot_h = b.foot_pos_w[:, :, 2] - self.terrain_height(b.foot_pos_w[:, :, :2])
+        return EnvState(
+            dt=self.dt, episode_step=self.episode_step, base_pos_w=b.base_pos_w, base_quat_wxyz=quat,
+            base_lin_vel_w=v, base_ang_vel_w=rotations.quat_rotate(quat, b.base_ang_vel_b), base_lin_vel_h=v_h,
+            heading_yaw=yaw, gravity_b=rotations.projected_gravity(quat), body_x_w=body_x, body_z_w=body_z,
+            base_height_m=b.base_pos_w[:, 2] - self.terrain_height(b.base_pos_w[:, :2]),
+            joint_pos=b.joint_pos, joint_vel=b.joint_vel, joint_acc=(b.joint_vel - self.prev_joint_vel) / self.dt,
+            joint_torque=b.joint_torque, default_joint_pos=self.default_joint_pos,
+            joint_lower=robot.JOINT_LOWER_RAD, joint_upper=robot.JOINT_UPPER_RAD, action=self.action,
+            last_action=self.last_action, last_last_action=self.last_last_action, foot_pos_w=b.foot_pos_w,
+            foot_height_m=foot_h, foot_contact=b.foot_contact, contact_groups=robot.CONTACT_GROUP_NAMES,
+            forbidden_contact=b.forbidden_contact, foot_force_w=b.foot_force_w, stance_foot=self.stance_foot,
+            command=self.command, goal_w=self.goal_w,
+            goal_speed=np.full(self.n, self.cfg.commands.goal_speed_mps), origin_w=self.origin_w,
+            terminated=np.zeros(self.n, dtype=bool), succeeded=np.zeros(self.n, dtype=bool),
+            edge_height_m=self._edge_heights(b.foot_pos_w))
+
+    def _edge_heights(self, foot_pos_w: np.ndarray) -> np.ndarray:
+        """Largest |h(p + r e) - h(p)| over four probes at r = 5 cm around each foot: an edge under the foot."""
+        if self.height_field is None:
+            return np.zeros(foot_pos_w.shape[:2])
+        xy = foot_pos_w[:, :, :2]
+        centre = self.terrain_height(xy)
+        probes = np.array([[0.05, 0.0], [-0.05, 0.0], [0.0, 0.05], [0.0, -0.05]])
+        around = self.terrain_height(xy[:, :, None, :] + probes[None, None])
+        return np.max(np.abs(around - centre[:, :, None]), axis=2)
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        actions = np.asarray(actions, dtype=np.float64)
+        self.last_last_action[:] = self.last_action
+        self.last_action[:] = self.action
+        self.action[:] = actions
+        self.prev_joint_vel[:] = self.backend.joint_vel
+        self.backend.step(action_to_joint_targets(self.contract, actions))
+        self.episode_step += 1
+
+        state = self._state()
+        failed, succeeded, _ = self.terminations.compute(state)
+        failed |= self.backend.unstable
+        succeeded &= ~failed
+        time_out = (self.episode_step >= self.max_episode_steps) & ~failed & ~succeeded
+        state.terminated, state.succeeded = failed, succeeded
+        reward, parts = self.rewards.compute(state)
+        done = failed | succeeded | time_out
+
+        self.episode_return += reward
+        for name, v in parts.items():
+            self.episode_sums[name] += v
+        self._accumulate_metrics(state)
+
+        terminal_critic = self._critic_obs(self.observation_inputs())
+        episodes = self._finish_episodes(np.flatnonzero(done), failed, succeeded, time_out, state)
+
+        self.command_timer -= self.dt
+        due = np.flatnonzero(self.command_timer <= 0.0)
+        self._resample_commands(due)
+        obs, critic_obs = self._observe()
+        return StepResult(obs, critic_obs, reward, done, time_out, terminal_critic, parts, episodes)
+
+    # ---------------------------------------------------------------------------------------------- metrics
+    def _accumulate_metrics(self, s: EnvState) -> None:
+        mc = self.cfg.metrics
+        m = self.metric_sums
+        air = ~s.foot_contact
+        rear = air[:, REAR_FEET] * np.minimum(1.0, np.maximum(s.foot_height_m[:, REAR_FEET], 0.0)
+                                              / mc.rear_target_height_m)
+        m["rear_air"] += rear.mean(axis=1)
+        other_front = LEGS.index("FR") if self.stance_foot == LEGS.index("FL") else LEGS.index("FL")
+        m["front_air"] += air[:, other_front] * np.minimum(
+            1.0, np.maximum(s.foot_height_m[:, other_front], 0.0) / mc.front_target_height_m)
+        m["base_contact"] += np.any(s.forbidden_contact, axis=1)
+        others = np.arange(4) != self.stance_foot
+        after_grace = self.episode_step > mc_grace(self.cfg)
+        m["mono_contact"] += after_grace & np.any(s.foot_contact[:, others], axis=1)
+        m["mono_steps"] += after_grace
+        m["track_vel"] += track_lin_vel_exp(s)
+        m["distance"] = np.linalg.norm(s.base_pos_w[:, :2] - self.origin_w[:, :2], axis=1)
+
+    def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState) -> list[dict[str, Any]]:
+        if ids.size == 0:
+            return []
+        steps = np.maximum(self.episode_step[ids] - self.initial_episode_step[ids], 1)
+        mc = self.cfg.metrics
+        if self.cfg.commands.type == "velocity":
+            commanded = np.linalg.norm(self.command[ids, :2], axis=1) * steps * self.dt
+            progressed = self.metric_sums["distance"][ids] >= mc.min_progress_fraction * commanded
+            success = time_out[ids] & progressed
+        else:
+            success = succeeded[ids]
+        failure = failed[ids] | (time_out[ids] & ~success)
+        final_dist = np.linalg.norm(self.goal_w[ids] - s.base_pos_w[ids, :2], axis=1)
+        reach = np.clip(1.0 - final_dist / self.goal_start_dist[ids], 0.0, 1.0)
+        level = self.curriculum.level[ids].copy()
+        records = []
+        m = self.metric_sums
+        for k, i in enumerate(ids):
+            records.append({
+                "return": float(self.episode_return[i]), "length": int(steps[k]), "level": float(level[k]),
+                "kind": (self.cfg.terrain.kinds[self.kind_ids[i]] if self.cfg.terrain.kinds else "flat"),
+                "success": bool(success[k]), "failed": bool(failed[i]), "time_out": bool(time_out[i]),
+                "reached": bool(succeeded[i]),
+                "R_rear": float(m["rear_air"][i] / steps[k]), "R_front": float(m["front_air"][i] / steps[k]),
+                "P_base": float(m["base_contact"][i] / steps[k]),
+                "P_mono": float(m["mono_contact"][i] / max(m["mono_steps"][i], 1.0)),
+                "T_vel": float(m["track_vel"][i] / steps[k]), "T_reach": float(reach[k]),
+                "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
+            })
+        self.curriculum.update(ids, success, failure)
+        self._reset_envs(ids)
+        return records
+
+    # ------------------------------------------------------------------------------------------ checkpoints
+    _BUFFERS = ("episode_step", "initial_episode_step", "action", "last_action", "last_last_action",
+                "prev_joint_vel", "command", "command_timer", "origin_w", "goal_w", "goal_start_dist",
+                "episode_return", "kind_ids")
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything --resume needs to continue exactly: physics state, episode buffers, curriculum, RNG."""
+        return {
+            "qpos": self.backend.qpos, "qvel": self.backend.qvel,
+            "buffers": {k: getattr(self, k).copy() for k in self._BUFFERS},
+            "episode_sums": {k: v.copy() for k, v in self.episode_sums.items()},
+            "metric_sums": {k: v.copy() for k, v in self.metric_sums.items()},
+            "history": self.history, "curriculum": self.curriculum.state_dict(),
+            "rng": self.rng.bit_generator.state,
+            # the observation the runner holds: a restored run must act on exactly it (the history was pushed)
+            "obs": self.last_obs.copy(), "critic_obs": self.last_critic_obs.copy(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        """Restore a state_dict; returns (obs, critic_obs) of the restored state.
+
+        set_state clears MuJoCo's solver warm start, so the uninterrupted run restores its own snapshot right after
+        writing a checkpoint as well (runner): a resumed run then repeats the original bit for bit.
+        """
+        if np.asarray(state["qpos"]).shape[0] != self.n:
+            raise ValueError(f"checkpoint holds {np.asarray(state['qpos']).shape[0]} envs, this run has {self.n}")
+        self.backend.set_state(np.arange(self.n), state["qpos"], state["qvel"])
+        for k, v in state["buffers"].items():
+            getattr(self, k)[...] = v
+        for k, v in state["episode_sums"].items():
+            self.episode_sums[k][...] = v
+        for k, v in state["metric_sums"].items():
+            self.metric_sums[k][...] = v
+        self.history = copy.deepcopy(state["history"])
+        self.curriculum.load_state_dict(state["curriculum"])
+        self.rng.bit_generator.state = state["rng"]
+        return state["obs"].copy(), state["critic_obs"].copy()
+
+
+def mc_grace(cfg: EnvConfig) -> int:
+    """Steps after reset excluded from P_mono: the grace of the non_stance_foot_contact termination, if any."""
+    for t in cfg.terminations:
+        if t.name == "non_stance_foot_contact":
+            return int(t.params.get("grace_steps", 50))
+    return 50
