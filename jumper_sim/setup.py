@@ -11,9 +11,10 @@ HERE = pathlib.Path(__file__).resolve().parent
 REPO = HERE.parent
 
 
-def repo_data(dest: str, root: str, patterns: tuple[str, ...]) -> list[tuple[str, list[str]]]:
-    """data_files entries installing the repository files under `root` that match `patterns` into `dest`,
-    keeping their subdirectories.
+def repo_data(dest: str, root: str, patterns: tuple[str, ...], exclude: tuple[str, ...] = ()
+              ) -> list[tuple[str, list[str]]]:
+    """data_files entries installing the repository files under `root` that match `patterns` (and none of
+    `exclude`) into `dest`, keeping their subdirectories.
 
     Globbed when setup.py runs, so files that do not exist yet are simply not installed. colcon requires source
     paths relative to the package, hence the ../ paths for the repo-level config/ and models/ directories.
@@ -22,7 +23,7 @@ def repo_data(dest: str, root: str, patterns: tuple[str, ...]) -> list[tuple[str
     groups: dict[str, list[str]] = {}
     for pattern in patterns:
         for path in base.glob(pattern):
-            if path.is_file():
+            if path.is_file() and not any(path.match(skip) for skip in exclude):
                 target = pathlib.PurePosixPath(dest, path.parent.relative_to(base).as_posix())
                 groups.setdefault(str(target), []).append(os.path.relpath(path, HERE))
     return [(target, sorted(set(sources))) for target, sources in sorted(groups.items())]
@@ -35,7 +36,9 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        *repo_data(f"share/{PACKAGE}/config", "config", ("sim*.yaml",)),
+        # The world's configs (sim*.yaml, terrain.yaml, ...): every top-level YAML but the controller's, which
+        # jumper_policy installs. config/train/ stays with the trainer.
+        *repo_data(f"share/{PACKAGE}/config", "config", ("*.yaml",), exclude=("controller*.yaml",)),
         # The Go2 model with the notice it is distributed under.
         *repo_data(f"share/{PACKAGE}/models/go2", "models/go2", ("*.xml", "LICENSE*", "NOTICE*")),
     ],

@@ -144,7 +144,7 @@ build_inputs() {
     sha256sum "$pkg/package.xml" "$pkg/setup.py" "$pkg/setup.cfg" "$pkg/resource/$pkg"
     find "$pkg" -maxdepth 2 -name __init__.py | sort
   done
-  [[ -d config ]] && find config -maxdepth 1 \( -name 'sim*.yaml' -o -name 'controller*.yaml' \) | sort
+  [[ -d config ]] && find config -maxdepth 1 -name '*.yaml' | sort
   [[ -d models/go2 ]] && find models/go2 -maxdepth 1 -type f | sort
   [[ -d models/policies ]] && find models/policies \( -name '*.onnx' -o -name card.json \) | sort
   true

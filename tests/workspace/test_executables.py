@@ -56,10 +56,9 @@ def test_interfaces_are_indexed():
 def _installed_data():
     """(repo file, installed path) for every data file the two setup.py files glob from the repository."""
     pairs = []
-    for path in sorted((REPO / "config").glob("sim*.yaml")):
-        pairs.append((path, ("jumper_sim", "config", path.name)))
-    for path in sorted((REPO / "config").glob("controller*.yaml")):
-        pairs.append((path, ("jumper_policy", "config", path.name)))
+    for path in sorted((REPO / "config").glob("*.yaml")):
+        owner = "jumper_policy" if path.name.startswith("controller") else "jumper_sim"
+        pairs.append((path, (owner, "config", path.name)))
     for path in sorted((REPO / "models" / "go2").glob("*.xml")):
         pairs.append((path, ("jumper_sim", "models", "go2", path.name)))
     policies = REPO / "models" / "policies"
