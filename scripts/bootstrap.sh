@@ -45,8 +45,8 @@ if [[ ! -x "$VENV/bin/python" ]]; then
   log "creating $VENV with $PYTHON"
   "$PYTHON" -m venv "$VENV"
 fi
-"$VENV/bin/python" -c 'import sys' 2>/dev/null \
-  || die "$VENV/bin/python does not run (venv made by another interpreter?); remove $VENV and run again"
+"$VENV/bin/python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null \
+  || die "$VENV/bin/python does not run Python 3.11 (a venv left from another interpreter?); remove $VENV and run again"
 VPY="$VENV/bin/python"
 mkdir -p "$STAMPS"
 
@@ -151,7 +151,15 @@ build_inputs() {
 }
 BUILD_HASH="$(build_inputs | sha)"
 BUILD_STAMP="$ROOT/ros2_ws/install/.jumper_build-$BUILD_HASH"
-if [[ ! -e "$BUILD_STAMP" ]]; then
+# --symlink-install links install/ into build/: a build/ removed by hand leaves install/ dangling, so the stamp
+# only counts while the links it depends on resolve.
+build_intact() {
+  local ws="$ROOT/ros2_ws"
+  [[ -e "$BUILD_STAMP" && -e "$ws/install/setup.bash" && -e "$ws/install/jumper_msgs/share/jumper_msgs/package.xml" \
+     && -e "$ws/install/jumper_sim/share/jumper_sim/package.xml" \
+     && -e "$ws/install/jumper_policy/share/jumper_policy/package.xml" ]]
+}
+if ! build_intact; then
   log "colcon build --symlink-install in ros2_ws/"
   (
     cd "$ROOT/ros2_ws"
