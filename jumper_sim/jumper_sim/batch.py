@@ -28,11 +28,12 @@ _STAGE_NONE = mujoco.mjtStage.mjSTAGE_NONE.value
 def _as_batch(value: np.ndarray | float, n: int, name: str, width: int = robot.N_JOINTS) -> np.ndarray:
     """Broadcast a scalar, (width,) or (n, width) input to (n, width) float64, rejecting NaN/Inf."""
     array = np.asarray(value, dtype=np.float64)
-    try:
-        array = np.broadcast_to(array, (n, width))
-    except ValueError:
-        raise ValueError(f"{name}: shape {np.shape(value)} does not broadcast to ({n}, {width})") from None
-    if not np.all(np.isfinite(array)):
+    if array.shape != (n, width):
+        try:
+            array = np.broadcast_to(array, (n, width))
+        except ValueError:
+            raise ValueError(f"{name}: shape {np.shape(value)} does not broadcast to ({n}, {width})") from None
+    if not np.isfinite(array).all():
         raise ValueError(f"{name}: contains NaN or Inf")
     return array
 
@@ -40,7 +41,8 @@ def _as_batch(value: np.ndarray | float, n: int, name: str, width: int = robot.N
 class BatchedSim:
     """N simulations of one model; `step` holds a joint-target command for `decimation` physics steps.
 
-    Readouts after each step() / set_state(), all numpy arrays of shape (N, ...), freshly allocated per step:
+    Readouts after each step() / set_state(), all numpy arrays of shape (N, ...), computed on first access after a
+    call and cached until the next one (treat them as read-only; they are new arrays after every call):
       base_pos_w (N,3), base_quat_wxyz (N,4), base_lin_vel_w (N,3), base_lin_vel_b (N,3), base_ang_vel_b (N,3),
       joint_pos (N,12), joint_vel (N,12) in robot.JOINT_NAMES order, joint_torque (N,12) applied after the clamp,
       foot_pos_w (N,4,3), foot_contact (N,4) bool, foot_force_w (N,4,3) ground force on each foot,
@@ -73,6 +75,7 @@ class BatchedSim:
         self._biasprm: np.ndarray | None = None
         self._warnings = self._warning_counts()
         self.unstable = np.zeros(n_envs, dtype=bool)
+        self._cache: dict[str, np.ndarray] = {}
         self._batch.reset(keyframe=-1, stage=_STAGE_NONE)
         from jumper_sim.model import home_qpos
 
@@ -84,7 +87,10 @@ class BatchedSim:
         n = self.n_envs
         self._ctrl[:, self.index.pd_ctrl] = _as_batch(q_target, n, "q_target")
         # the motor actuator carries tau_ff and the kd dq* half of the damping term (the PD bias has -kd dq)
-        self._ctrl[:, self.index.ff_ctrl] = _as_batch(tau_ff, n, "tau_ff") + self._kd * _as_batch(dq_target, n, "dq_target")
+        feed_forward = _as_batch(tau_ff, n, "tau_ff")
+        if not (np.isscalar(dq_target) and dq_target == 0.0):
+            feed_forward = feed_forward + self._kd * _as_batch(dq_target, n, "dq_target")
+        self._ctrl[:, self.index.ff_ctrl] = feed_forward
         self._batch.rollout(self.decimation, record=("sensordata",), out=self._record)
         self._refresh()
 
@@ -117,7 +123,7 @@ class BatchedSim:
     def set_state(self, env_ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray | None = None) -> None:
         """Reset envs `env_ids` to (qpos, qvel): time, controls and solver warm start are cleared too.
 
-        Readouts of the reset envs are recomputed (mj_forward) and written in place into the current arrays.
+        Readouts of the reset envs are recomputed (mj_forward); those of the other envs are unchanged.
         """
         ids = np.atleast_1d(np.asarray(env_ids, dtype=np.int64))
         if ids.size == 0:
@@ -136,7 +142,7 @@ class BatchedSim:
         self._batch.forward(ids, stage=_STAGE_ACC)
         self._record["sensordata"][ids] = self._sensordata[ids][:, None, :]
         self._warnings[ids] = self._warning_counts()[ids]
-        self._refresh()
+        self._cache = {}
         self.unstable[ids] = False
 
     @property
@@ -168,26 +174,88 @@ class BatchedSim:
         return self._batch.warning[..., 1].sum(axis=1)
 
     def _refresh(self) -> None:
-        ix = self.index
-        qpos, qvel = self._qpos, self._qvel
-        stack = self._record["sensordata"]
-        last = stack[:, -1]
-        self.base_pos_w = qpos[:, ix.root_qpos:ix.root_qpos + 3].copy()
-        self.base_quat_wxyz = qpos[:, ix.root_qpos + 3:ix.root_qpos + 7].copy()
-        self.base_lin_vel_w = qvel[:, ix.root_dof:ix.root_dof + 3].copy()
-        self.base_ang_vel_b = qvel[:, ix.root_dof + 3:ix.root_dof + 6].copy()
-        self.base_lin_vel_b = rotations.quat_rotate_inverse(self.base_quat_wxyz, self.base_lin_vel_w)
-        self.joint_pos = qpos[:, ix.joint_qpos]
-        self.joint_vel = qvel[:, ix.joint_dof]
-        self.joint_torque = last[:, ix.torque]
-        self.foot_pos_w = last[:, ix.foot_pos]
-        # the contact sensor's normal points from the foot (geom1) to the ground: negate for the force on the foot
-        self.foot_force_w = -last[:, ix.foot_force]
-        self.foot_force_n = np.linalg.norm(self.foot_force_w, axis=-1)
-        self.foot_contact = (stack[:, :, ix.foot_found] > 0).any(axis=1)
-        self.forbidden_contact = (stack[:, :, ix.group_found] > 0).any(axis=1)
-        self.imu_gyro_b = last[:, ix.gyro]
-        self.imu_accel_b = last[:, ix.accel]
+        """After a call: drop the cached readouts (computed on first access) and check stability."""
+        self._cache = {}
         warnings = self._warning_counts()
-        self.unstable = (warnings > self._warnings) | ~np.isfinite(qpos).all(axis=1) | ~np.isfinite(qvel).all(axis=1)
+        self.unstable = (warnings > self._warnings) | ~np.isfinite(self._qpos).all(axis=1) | \
+            ~np.isfinite(self._qvel).all(axis=1)
         self._warnings = warnings
+
+    def _cached(self, name: str, compute) -> np.ndarray:
+        value = self._cache.get(name)
+        if value is None:
+            value = self._cache[name] = compute()
+        return value
+
+    @property
+    def _last(self) -> np.ndarray:
+        return self._record["sensordata"][:, -1]
+
+    @property
+    def base_pos_w(self) -> np.ndarray:
+        start = self.index.root_qpos
+        return self._cached("base_pos_w", lambda: self._qpos[:, start:start + 3].copy())
+
+    @property
+    def base_quat_wxyz(self) -> np.ndarray:
+        start = self.index.root_qpos + 3
+        return self._cached("base_quat_wxyz", lambda: self._qpos[:, start:start + 4].copy())
+
+    @property
+    def base_lin_vel_w(self) -> np.ndarray:
+        start = self.index.root_dof
+        return self._cached("base_lin_vel_w", lambda: self._qvel[:, start:start + 3].copy())
+
+    @property
+    def base_ang_vel_b(self) -> np.ndarray:
+        # MuJoCo's free-joint angular velocity is already in the body frame
+        start = self.index.root_dof + 3
+        return self._cached("base_ang_vel_b", lambda: self._qvel[:, start:start + 3].copy())
+
+    @property
+    def base_lin_vel_b(self) -> np.ndarray:
+        return self._cached("base_lin_vel_b",
+                            lambda: rotations.quat_rotate_inverse(self.base_quat_wxyz, self.base_lin_vel_w))
+
+    @property
+    def joint_pos(self) -> np.ndarray:
+        return self._cached("joint_pos", lambda: self._qpos[:, self.index.joint_qpos])
+
+    @property
+    def joint_vel(self) -> np.ndarray:
+        return self._cached("joint_vel", lambda: self._qvel[:, self.index.joint_dof])
+
+    @property
+    def joint_torque(self) -> np.ndarray:
+        return self._cached("joint_torque", lambda: self._last[:, self.index.torque])
+
+    @property
+    def foot_pos_w(self) -> np.ndarray:
+        return self._cached("foot_pos_w", lambda: self._last[:, self.index.foot_pos])
+
+    @property
+    def foot_force_w(self) -> np.ndarray:
+        # the contact sensor's normal points from the foot (geom1) to the ground: negate for the force on the foot
+        return self._cached("foot_force_w", lambda: -self._last[:, self.index.foot_force])
+
+    @property
+    def foot_force_n(self) -> np.ndarray:
+        return self._cached("foot_force_n", lambda: np.linalg.norm(self.foot_force_w, axis=-1))
+
+    @property
+    def foot_contact(self) -> np.ndarray:
+        return self._cached("foot_contact",
+                            lambda: (self._record["sensordata"][:, :, self.index.foot_found] > 0).any(axis=1))
+
+    @property
+    def forbidden_contact(self) -> np.ndarray:
+        return self._cached("forbidden_contact",
+                            lambda: (self._record["sensordata"][:, :, self.index.group_found] > 0).any(axis=1))
+
+    @property
+    def imu_gyro_b(self) -> np.ndarray:
+        return self._cached("imu_gyro_b", lambda: self._last[:, self.index.gyro])
+
+    @property
+    def imu_accel_b(self) -> np.ndarray:
+        return self._cached("imu_accel_b", lambda: self._last[:, self.index.accel])

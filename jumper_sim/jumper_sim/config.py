@@ -98,13 +98,85 @@ class TerminationConfig:
     min_up_z: float = 0.0
     forbidden_contact: bool = True
     bounds_m: float = 0.0
+    time_out_s: float = 0.0
 
     def __post_init__(self) -> None:
+        _require(self.time_out_s >= 0.0, "time_out_s", f"{self.time_out_s} must be >= 0 (0 disables)")
         _choice(self.stance_leg, "stance_leg", robot.LEG_NAMES)
         for leg in self.allowed_feet:
             _choice(leg, "allowed_feet", robot.LEG_NAMES)
         _require(-1.0 <= self.min_up_z <= 1.0, "min_up_z", f"{self.min_up_z} must be in [-1, 1]")
         _require(self.bounds_m >= 0.0, "bounds_m", f"{self.bounds_m} must be >= 0")
+
+
+def _range(value: tuple[float, float], key: str, low: float = -math.inf) -> None:
+    _require(value[0] <= value[1], key, f"{list(value)}: low must be <= high")
+    _require(value[0] >= low, key, f"{list(value)}: values must be >= {low}")
+
+
+@dataclasses.dataclass(frozen=True)
+class DomainRandomizationConfig:
+    """Per-reset randomisation (MuJoCo Playground Go1 ranges, notes/method.md), drawn per env.
+
+    friction: foot and terrain sliding friction ~ U(range) (the feet have geom priority, so theirs is used);
+    joint frictionloss and armature scaled by U(range); base centre of mass shifted by U(+-offset) per axis; link
+    masses scaled by U(range); base mass + U(+-offset) kg; initial joint angles + U(+-noise) rad.
+    """
+
+    friction: tuple[float, float] = (0.4, 1.0)
+    frictionloss_scale: tuple[float, float] = (0.9, 1.1)
+    armature_scale: tuple[float, float] = (1.0, 1.05)
+    base_com_offset_m: float = 0.05
+    link_mass_scale: tuple[float, float] = (0.9, 1.1)
+    base_mass_offset_kg: float = 1.0
+    init_joint_noise_rad: float = 0.05
+
+    def __post_init__(self) -> None:
+        _range(self.friction, "friction", 0.0)
+        _range(self.frictionloss_scale, "frictionloss_scale", 0.0)
+        _range(self.armature_scale, "armature_scale", 0.0)
+        _range(self.link_mass_scale, "link_mass_scale", 0.0)
+        for key in ("base_com_offset_m", "base_mass_offset_kg", "init_joint_noise_rad"):
+            _require(getattr(self, key) >= 0.0, key, f"{getattr(self, key)} must be >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class Sim2RealConfig:
+    """Optional sim-to-real emulation for sim_node, all off unless `enabled`.
+
+    Gaussian noise (standard deviations) on the published sensors, a fixed action latency (a JointCommand takes
+    effect latency_s of sim time after it arrives), and domain randomisation at every reset.
+    """
+
+    enabled: bool = False
+    joint_pos_noise_rad: float = 0.01
+    joint_vel_noise_rad_s: float = 0.2
+    gyro_noise_rad_s: float = 0.02
+    accel_noise_m_s2: float = 0.1
+    quat_noise_rad: float = 0.01
+    action_latency_s: float = 0.01
+    domain_randomization: bool = True
+    randomization: DomainRandomizationConfig = DomainRandomizationConfig()
+
+    def __post_init__(self) -> None:
+        for key in ("joint_pos_noise_rad", "joint_vel_noise_rad_s", "gyro_noise_rad_s", "accel_noise_m_s2",
+                    "quat_noise_rad", "action_latency_s"):
+            value = getattr(self, key)
+            _require(value >= 0.0 and math.isfinite(value), key, f"{value} must be finite and >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Everything jumper_sim.physics.RobotSim needs (sim_node reads it from config/sim.yaml)."""
+
+    physics: PhysicsConfig = PhysicsConfig(timestep_s=0.002, decimation=1)
+    termination: TerminationConfig = TerminationConfig()
+    sim2real: Sim2RealConfig = Sim2RealConfig()
+    damping_kd: float = 1.0
+    hold_start_pose: bool = True
+
+    def __post_init__(self) -> None:
+        _require(self.damping_kd >= 0.0, "damping_kd", f"{self.damping_kd} must be >= 0")
 
 
 def _is_dataclass_type(tp: Any) -> bool:

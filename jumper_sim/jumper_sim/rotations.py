@@ -5,21 +5,38 @@ from __future__ import annotations
 import numpy as np
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (np.cross costs ~10x more on small arrays: it moves axes on every call)."""
+    a, b = np.broadcast_arrays(a, b)
+    out = np.empty(a.shape, dtype=np.result_type(a, b, np.float64))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def _rotate(w: np.ndarray, u: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    # v' = v + 2w (u x v) + 2 u x (u x v), for a unit quaternion (w, u)
+    t = 2.0 * cross(u, vec)
+    return vec + w * t + cross(u, t)
+
+
 def quat_rotate(quat_wxyz: np.ndarray, vec: np.ndarray) -> np.ndarray:
     """R(q) v: a body-frame vector expressed in the world frame."""
-    w = quat_wxyz[..., :1]
-    u = quat_wxyz[..., 1:]
-    # v' = v + 2w (u x v) + 2 u x (u x v), for a unit quaternion
-    t = 2.0 * np.cross(u, vec)
-    return vec + w * t + np.cross(u, t)
+    return _rotate(quat_wxyz[..., :1], quat_wxyz[..., 1:], vec)
 
 
 def quat_rotate_inverse(quat_wxyz: np.ndarray, vec: np.ndarray) -> np.ndarray:
     """R(q)^T v: a world-frame vector expressed in the body frame."""
-    w = quat_wxyz[..., :1]
-    u = -quat_wxyz[..., 1:]
-    t = 2.0 * np.cross(u, vec)
-    return vec + w * t + np.cross(u, t)
+    return _rotate(quat_wxyz[..., :1], -quat_wxyz[..., 1:], vec)
+
+
+def quat_multiply(a_wxyz: np.ndarray, b_wxyz: np.ndarray) -> np.ndarray:
+    """Hamilton product a * b (rotation b, then a)."""
+    wa, va = a_wxyz[..., :1], a_wxyz[..., 1:]
+    wb, vb = b_wxyz[..., :1], b_wxyz[..., 1:]
+    w = wa * wb - np.sum(va * vb, axis=-1, keepdims=True)
+    return np.concatenate([w, wa * vb + wb * va + cross(va, vb)], axis=-1)
 
 
 def yaw_of(quat_wxyz: np.ndarray) -> np.ndarray:

@@ -151,8 +151,8 @@ def test_heading_yaw_matches_yaw_when_standing_and_is_continuous_nose_down():
     assert rotations.yaw_of(standing) == pytest.approx(yaw)
     # pitch nose-down by 90 deg about body y, then yaw: heading stays the yaw
     pitch = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])
-    yaw_q = standing
-    w1, v1 = yaw_q[0], yaw_q[1:]
-    w2, v2 = pitch[0], pitch[1:]
-    combined = np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])
+    combined = rotations.quat_multiply(standing, pitch)
     assert rotations.heading_yaw(combined) == pytest.approx(yaw)
+    np.testing.assert_allclose(rotations.quat_rotate(combined, np.array([1.0, 0.0, 0.0])), [0.0, 0.0, -1.0],
+                               atol=1e-12)
+    np.testing.assert_allclose(rotations.cross(np.eye(3)[0], np.eye(3)[1]), np.eye(3)[2])
