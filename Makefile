@@ -5,6 +5,8 @@ SHELL := /bin/bash
 
 # Extra pytest arguments, e.g. make test PYTEST_ARGS='-k roundtrip -x'
 PYTEST_ARGS ?=
+# Benchmarks to run (default: every bench/*.py), e.g. make bench BENCH=bench/bench_heightmap.py
+BENCH ?=
 
 .PHONY: help bootstrap test demo bench
 
@@ -12,7 +14,7 @@ help:
 	@echo "make demo       set up, then run the closed-loop demo (sim + controller)"
 	@echo "make test       set up, then run the whole test suite (tests/)"
 	@echo "make bootstrap  set up only: .venv, pinned packages, ROS fixes, colcon build of ros2_ws"
-	@echo "make bench      set up, then run every benchmark in bench/"
+	@echo "make bench      set up, then run every benchmark in bench/ (BENCH=bench/x.py for one)"
 
 bootstrap:
 	@scripts/bootstrap.sh
@@ -29,4 +31,4 @@ demo: bootstrap
 	fi
 
 bench: bootstrap
-	@scripts/run_bench.sh
+	@scripts/run_bench.sh $(BENCH)
