@@ -8,6 +8,7 @@ Rows:
                       contact), robot placed over the feature zone of an 8 m x 8 m tile: a flat plane, the flat
                       tile as an hfield, T3 rough / T4 stairs at hfield resolutions 0.1 / 0.05 / 0.025 m, and the
                       full playground hfield. Physics steps per second and the mean number of contacts.
+Each row is the best of three runs (the CPU is shared with other work).
 Usage: python bench/bench_heightmap.py [--quick] [--no-write]    (about 30 s; --quick about 10 s)
 """
 
@@ -88,6 +89,11 @@ def bench_step(model: mujoco.MjModel, xy: tuple[float, float], z: float, decimat
     return steps / (time.perf_counter() - start), contacts / steps
 
 
+def best_of(runs: int, bench, *args) -> tuple[float, float]:
+    """The fastest of a few short runs: the CPU is shared, and the slow runs measure the neighbours."""
+    return max((bench(*args) for _ in range(runs)), key=lambda result: result[0])
+
+
 def spawn_height(field: terrain.HeightField, xy: tuple[float, float]) -> float:
     """Base height that clears the terrain under the robot's footprint."""
     around = np.array(xy) + np.stack(np.meshgrid(np.linspace(-0.4, 0.4, 9), np.linspace(-0.3, 0.3, 7)), -1)
@@ -99,7 +105,7 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a third of the time per row (smoke run)")
     parser.add_argument("--no-write", action="store_true", help="print only, do not append to bench/RESULTS.md")
     args = parser.parse_args()
-    seconds = 1.0 if args.quick else 3.0
+    seconds = 1.0 if args.quick else 4.5
     cfg = terrain.load_terrain_config()
     physics = PhysicsConfig()
     rows: list[tuple[str, str, str]] = []
@@ -111,13 +117,14 @@ def main() -> None:
     tile = terrain.make_terrain("T6_stones", 9, 0, cfg).height_field
     playground = terrain.make_playground(terrain.KINDS, terrain.N_LEVELS, 0, cfg).height_field
     for label, field in (("8 m tile", tile), ("playground 7 x 10 tiles", playground)):
-        ms, mpts = bench_sampling(field, 512, seconds)
+        mpts, ms = best_of(3, lambda *a: bench_sampling(*a)[::-1], field, 512, seconds / 3)
         shape = field.heights_m.shape
         add(f"sample_grid N=512 body+foot, {label}", f"{ms:.2f} ms/call",
             f"{mpts:.1f} M points/s, field {shape[1]}x{shape[0]}")
 
     plane = build_model(physics)
-    rate, ncon = bench_step(plane, (0.0, 0.0), robot.DEFAULT_BASE_HEIGHT_M + 0.02, physics.decimation, seconds)
+    rate, ncon = best_of(3, bench_step, plane, (0.0, 0.0), robot.DEFAULT_BASE_HEIGHT_M + 0.02, physics.decimation,
+                         seconds / 3)
     add("mj_step, flat plane", f"{rate:,.0f} steps/s", f"{ncon:.1f} contacts")
     cases = [("T1_balancing", 0, (0.0, 0.0)), ("T3_rough", 9, (3.0, 0.0)), ("T4_stairs", 9, (2.2, 0.0))]
     for kind, level, xy in cases:
@@ -126,12 +133,12 @@ def main() -> None:
             cfg_res = dataclasses.replace(cfg, resolution_m=res)
             field = terrain.make_terrain(kind, level, 0, cfg_res).height_field
             model = build_model(physics, field)
-            rate, ncon = bench_step(model, xy, spawn_height(field, xy), physics.decimation, seconds)
+            rate, ncon = best_of(3, bench_step, model, xy, spawn_height(field, xy), physics.decimation, seconds / 3)
             add(f"mj_step, {kind} level {level}, hfield {res} m", f"{rate:,.0f} steps/s",
                 f"{ncon:.1f} contacts, {field.n_cols_x}x{field.n_rows_y} samples")
     model = build_model(physics, playground)
     xy = (5 * cfg.tile_size_x_m + 3.0, terrain.KINDS.index("T3_rough") * cfg.tile_size_y_m + 4.0)
-    rate, ncon = bench_step(model, xy, spawn_height(playground, xy), physics.decimation, seconds)
+    rate, ncon = best_of(3, bench_step, model, xy, spawn_height(playground, xy), physics.decimation, seconds / 3)
     add("mj_step, playground hfield (on T3_rough level 5)", f"{rate:,.0f} steps/s",
         f"{ncon:.1f} contacts, {playground.n_cols_x}x{playground.n_rows_y} samples")
 

@@ -23,6 +23,9 @@ from jumper_sim.config import ConfigError, from_mapping
 from jumper_sim.terrain import HeightField, config_path, load_yaml_section
 
 
+_POINTS_PER_PASS = 4096
+
+
 @dataclasses.dataclass(frozen=True)
 class GridSpec:
     """Same fields and meaning as jumper_policy.contract.GridSpec (jumper_sim may not import jumper_policy)."""
@@ -91,9 +94,10 @@ def _check_batch(centre_xy: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np
     return centre, yaw
 
 
-def _grid_xy(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> tuple[np.ndarray, np.ndarray]:
+def _grid_xy(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec,
+             local: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     centre, yaw = _check_batch(centre_xy, yaw)
-    local = spec.local_points_xy()  # (P, 2)
+    local = spec.local_points_xy() if local is None else local  # (P, 2)
     cos, sin = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
     x = centre[:, 0:1] + cos * local[None, :, 0] - sin * local[None, :, 1]
     y = centre[:, 1:2] + sin * local[None, :, 0] + cos * local[None, :, 1]
@@ -107,7 +111,15 @@ def grid_points_world(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) ->
 
 def sample_grid(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> np.ndarray:
     """World terrain heights (N, rows*cols) float64 under the grid points."""
-    return height_field.sample_xy(*_grid_xy(centre_xy, yaw, spec))
+    centre, yaw = _check_batch(centre_xy, yaw)
+    out = np.empty((centre.shape[0], spec.n_points), dtype=np.float64)
+    # a few thousand points per pass keep the temporaries in cache (bench/bench_heightmap.py: ~2x faster)
+    envs = max(1, _POINTS_PER_PASS // spec.n_points)
+    local = spec.local_points_xy()
+    for start in range(0, centre.shape[0], envs):
+        stop = start + envs
+        out[start:stop] = height_field.sample_xy(*_grid_xy(centre[start:stop], yaw[start:stop], spec, local))
+    return out
 
 
 def sample_grid_relative(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, base_z: np.ndarray,

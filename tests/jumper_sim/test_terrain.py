@@ -383,3 +383,25 @@ def test_bad_config_values_are_rejected():
         T.TerrainConfig(tile_size_x_m=8.01)
     with pytest.raises(ConfigError, match="leaves no room"):
         dataclasses.replace(CFG, stairs=T.StairsConfig(start_platform_m=7.5))
+
+
+@pytest.mark.parametrize("resolution", [0.05, 0.1])
+def test_coarser_grids_for_stage_2_terrains(resolution):
+    """Stage 2 kinds (no fine features) also build on coarser, cheaper grids, still equal to mj_ray; the fine
+    stage 3 kinds refuse a grid that cannot resolve their level-0 gaps, naming the limit."""
+    cfg = dataclasses.replace(CFG, resolution_m=resolution)
+    rng = np.random.default_rng(0)
+    for kind in ("T3_rough", "T4_slope", "T4_stairs"):
+        terrain = T.make_terrain(kind, 9, seed=1, cfg=cfg)
+        field = terrain.height_field
+        assert field.heights_m.shape == (int(round(8.0 / resolution)) + 1,) * 2
+        model, data = hfield_model(field)
+        xy = random_points(field, 200, rng)
+        np.testing.assert_allclose(field.sample(xy), ray_heights(model, data, xy, float(field.heights_m.max()) + 1),
+                                   atol=1e-3, err_msg=kind)
+    assert T.make_terrain("T4_stairs", 9, cfg=cfg).features["step_height_m"] == pytest.approx(0.2)
+    if resolution == 0.1:
+        with pytest.raises(ConfigError, match="two grid cells"):
+            T.make_terrain("T5_gap", 0, cfg=cfg)
+    with pytest.raises(ConfigError, match="two grid cells"):
+        T.make_terrain("T6_stones", 0, cfg=cfg)
