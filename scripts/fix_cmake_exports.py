@@ -1,4 +1,4 @@
-"""Fix 2 of docs/../shared notes: point the ROS wheels' exported CMake files at this interpreter.
+"""Fix 2 for building against the ROS 2 wheels: point their exported CMake files at this interpreter.
 
 The ros-jazzy-* wheels are built in a manylinux container, and their `share/**/*Export.cmake` files keep that
 container's Python include dir (/opt/python/cp311-cp311/include/python3.11) and its numpy include dir as

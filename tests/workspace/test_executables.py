@@ -92,9 +92,10 @@ def test_clean_shell_needs_only_setup_bash():
         "from jumper_msgs.msg import HeightMap; rclpy.init(); n = rclpy.create_node(\"clean_shell_probe\"); "
         "n.destroy_node(); rclpy.shutdown(); print(sys.prefix)'"
     )
-    result = subprocess.run(["env", "-i", f"HOME={os.environ.get('HOME', '/tmp')}", "ROS_DOMAIN_ID=0",
-                             "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST", "bash", "--noprofile", "--norc", "-c",
-                             script], capture_output=True, text=True, timeout=120)
+    clean_env = [f"HOME={os.environ.get('HOME', '/tmp')}", f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}",
+                 "ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"]
+    result = subprocess.run(["env", "-i", *clean_env, "bash", "--noprofile", "--norc", "-c", script],
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, f"clean shell failed: {result.stderr.strip()[-2000:]}"
     assert "not found" not in result.stderr, f"setup.bash warned: {result.stderr.strip()}"
     assert pathlib.Path(result.stdout.strip()) == REPO / ".venv", \
