@@ -20,7 +20,7 @@ from jumper_policy.config import ControllerConfig
 from jumper_policy.contract import PolicyContract
 from jumper_policy.inputs import InputRejected, JointStateMapper, finite_vector, heightmap_values, imu_quaternion_wxyz
 from jumper_policy.modes import Mode, ModeMachine, Transition
-from jumper_policy.observations import ObservationBuilder, ObservationInputs, action_to_joint_targets, projected_gravity
+from jumper_policy.observations import ActionMap, ObservationBuilder, ObservationInputs, projected_gravity
 from jumper_policy.onnx_runner import OnnxPolicy, PolicyLoadError
 from jumper_policy.supervisor import JointLimits, Supervisor, Trip
 
@@ -141,6 +141,9 @@ class ControllerCore:
         if names & {"base_lin_vel", "goal_command"}:
             self.needed.append("odom")
         self.last_action = np.zeros(c.n_joints)
+        self.action_map = ActionMap(c)
+        self._policy_kp = np.asarray(c.kp, dtype=np.float64)
+        self._policy_kd = np.asarray(c.kd, dtype=np.float64)
 
     @property
     def contract(self) -> PolicyContract | None:
@@ -289,7 +292,9 @@ class ControllerCore:
 
     def _base_height(self) -> float | None:
         if self.latest.height_body is not None and "height_body" in self.needed:
-            return float(-np.median(self.latest.height_body))  # values are terrain - base
+            h = self.latest.height_body  # values are terrain - base; the median ignores a gap or a step in the grid
+            k = h.size // 2
+            return float(-np.partition(h, k)[k])
         if self.latest.base_pos_w is not None and "odom" in self.latest.rx_s:
             return float(self.latest.base_pos_w[2])  # flat-ground stages: odometry z is the height
         return None
@@ -327,11 +332,10 @@ class ControllerCore:
         trip = self.supervisor.check_envelope(c.envelope, projected_gravity(self.latest.quat_wxyz), self._base_height())
         if trip:
             return self._trip(trip, now_s, result)
-        if np.any(np.abs(action) > c.action_clip):
+        if np.abs(action).max() > c.action_clip:
             self.action_clip_ticks += 1
         self.last_action = action.astype(np.float64)
-        target = action_to_joint_targets(c, action)
-        return self._pd(target, np.asarray(c.kp), np.asarray(c.kd))
+        return self._pd(self.action_map(action), self._policy_kp, self._policy_kd)
 
     def tick(self, now_s: float) -> TickResult:
         start = time.perf_counter()

@@ -60,8 +60,9 @@ def _policy_id(path: pathlib.Path | None, core: ControllerCore) -> str:
 
 
 class ControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True)
+    def __init__(self, start_loop: bool = True, **node_kwargs) -> None:
+        """start_loop=False leaves the ticking to the caller (the benchmark times _tick() itself)."""
+        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **node_kwargs)
         self.config = self._read_parameters()
         cfg = self.config
         path = pathlib.Path(cfg.policy_path) if cfg.policy_path else find_default_policy(_policy_roots())
@@ -108,7 +109,8 @@ class ControllerNode(Node):
         self._reject_logged: dict[str, int] = {}
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="control_loop", daemon=True)
-        self._thread.start()
+        if start_loop:
+            self._thread.start()
 
     # -- parameters ---------------------------------------------------------------------------------------------------
     def _read_parameters(self):
@@ -250,11 +252,11 @@ class ControllerNode(Node):
         cmd = result.command
         msg = self._cmd
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.position = array.array("d", cmd.position)
-        msg.velocity = array.array("d", cmd.velocity)
-        msg.kp = array.array("d", cmd.kp)
-        msg.kd = array.array("d", cmd.kd)
-        msg.effort = array.array("d", cmd.effort)
+        msg.position = cmd.position.tolist()  # lists convert faster than array.array(ndarray) here
+        msg.velocity = cmd.velocity.tolist()
+        msg.kp = cmd.kp.tolist()
+        msg.kd = cmd.kd.tolist()
+        msg.effort = cmd.effort.tolist()
         self.cmd_pub.publish(msg)
         if self._last_tick_s is not None:
             self._period_ms = 1e3 * (now - self._last_tick_s)

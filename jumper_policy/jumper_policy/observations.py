@@ -113,9 +113,13 @@ def _joint_pos_rel(q: np.ndarray, ctx: TermContext, params: Mapping[str, float])
 
 def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
     """World gravity direction (0, 0, -1) in the base frame: -R(q)^T e_z = minus the third row of R(q)."""
-    q = np.asarray(quat_wxyz)
+    q = np.asarray(quat_wxyz, dtype=np.float64)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack((2.0 * (w * y - x * z), -2.0 * (y * z + w * x), 2.0 * (x * x + y * y) - 1.0), axis=-1)
+    g = np.empty(q.shape[:-1] + (3,))
+    g[..., 0] = 2.0 * (w * y - x * z)
+    g[..., 1] = -2.0 * (y * z + w * x)
+    g[..., 2] = 2.0 * (x * x + y * y) - 1.0
+    return g
 
 
 @register_term("projected_gravity", "base_quat_wxyz", lambda ctx: 3, input_width=4)
@@ -244,6 +248,16 @@ class ObservationBuilder:
         )
         self.obs_dim = sum(t.dim for t in self.terms)
         self.needs_history = any(t.history > 1 for t in self.terms)
+        # per-term constants of the no-history path, resolved once; the same float32 operations as _scale_clip
+        plan, col = [], 0
+        for r in self._resolved:
+            plan.append((
+                r.definition.input_field, r.definition.input_width or r.term.size, r.definition.compute, r.params,
+                col, col + r.term.size, None if r.term.scale == 1.0 else np.float32(r.term.scale),
+                None if r.term.clip is None else np.float32(r.term.clip), r,
+            ))
+            col += r.term.size
+        self._plan = tuple(plan)
 
     @classmethod
     def from_contract(cls, contract) -> ObservationBuilder:
@@ -252,38 +266,67 @@ class ObservationBuilder:
     def make_history(self, n_envs: int) -> ObservationHistory:
         return ObservationHistory(self.terms, n_envs)
 
+    def _raw(self, r: _Resolved, inputs: ObservationInputs, n: int | None) -> np.ndarray:
+        raw = getattr(inputs, r.definition.input_field)
+        if raw is None:
+            raise ValueError(f"observation term {r.term.name!r} needs inputs.{r.definition.input_field}, got None")
+        if type(raw) is not np.ndarray:
+            raw = np.asarray(raw)
+        width = r.definition.input_width or r.term.size
+        if raw.ndim != 2 or raw.shape[1] != width or (n is not None and raw.shape[0] != n):
+            raise ValueError(
+                f"observation term {r.term.name!r}: inputs.{r.definition.input_field} has shape {raw.shape}, "
+                f"expected ({'N' if n is None else n}, {width})"
+            )
+        return raw
+
+    @staticmethod
+    def _scale_clip(r: _Resolved, v: np.ndarray) -> None:
+        """In place on a float32 array (both build paths do exactly these operations, so they agree bit for bit)."""
+        if r.term.scale != 1.0:
+            np.multiply(v, np.float32(r.term.scale), out=v)
+        if r.term.clip is not None:
+            c = np.float32(r.term.clip)
+            np.minimum(v, c, out=v)  # ufuncs with out=: np.clip's wrapper costs several us per call
+            np.maximum(v, -c, out=v)
+
     def term_values(self, inputs: ObservationInputs) -> list[np.ndarray]:
         """Each term's current scaled, clipped value, (N, size) float32."""
         values = []
         n = None
         for r in self._resolved:
-            raw = getattr(inputs, r.definition.input_field)
-            if raw is None:
-                raise ValueError(f"observation term {r.term.name!r} needs inputs.{r.definition.input_field}, got None")
-            raw = np.asarray(raw)
-            width = r.definition.input_width or r.term.size
-            if raw.ndim != 2 or raw.shape[1] != width or (n is not None and raw.shape[0] != n):
-                raise ValueError(
-                    f"observation term {r.term.name!r}: inputs.{r.definition.input_field} has shape {raw.shape}, "
-                    f"expected ({'N' if n is None else n}, {width})"
-                )
+            raw = self._raw(r, inputs, n)
             n = raw.shape[0]
-            v = r.definition.compute(raw, self.ctx, r.params)
-            if r.term.scale != 1.0:
-                v = v * r.term.scale
-            if r.term.clip is not None:
-                v = np.clip(v, -r.term.clip, r.term.clip)
-            values.append(np.asarray(v, dtype=np.float32))
+            v = np.asarray(r.definition.compute(raw, self.ctx, r.params), dtype=np.float32).copy()
+            self._scale_clip(r, v)
+            values.append(v)
         return values
 
     def build(self, inputs: ObservationInputs, history: ObservationHistory | None = None) -> np.ndarray:
         """The observation, (N, obs_dim) float32. Terms with history > 1 need the caller's ObservationHistory."""
-        values = self.term_values(inputs)
-        if history is not None:
-            values = history.push(values)
-        elif self.needs_history:
-            raise ValueError("some observation terms have history > 1: pass an ObservationHistory")
-        return np.concatenate(values, axis=1)
+        if self.needs_history:
+            if history is None:
+                raise ValueError("some observation terms have history > 1: pass an ObservationHistory")
+            return np.concatenate(history.push(self.term_values(inputs)), axis=1)
+        # no history to keep: write every term straight into its columns (the controller's per-tick path)
+        out = None
+        n = None
+        ctx = self.ctx
+        for field_name, width, compute, params, start, stop, scale, clip, r in self._plan:
+            raw = getattr(inputs, field_name)
+            if type(raw) is not np.ndarray or raw.ndim != 2 or raw.shape[1] != width or (n is not None and raw.shape[0] != n):
+                raw = self._raw(r, inputs, n)  # converts, or raises naming the field
+            if out is None:
+                n = raw.shape[0]
+                out = np.empty((n, self.obs_dim), dtype=np.float32)
+            view = out[:, start:stop]
+            view[...] = compute(raw, ctx, params)
+            if scale is not None:
+                np.multiply(view, scale, out=view)
+            if clip is not None:
+                np.minimum(view, clip, out=view)
+                np.maximum(view, -clip, out=view)
+        return out
 
 
 def build_observation(
@@ -298,7 +341,19 @@ def build_observation(
     return ObservationBuilder(terms, default_joint_pos, grid_body, grid_foot).build(inputs, history)
 
 
+class ActionMap:
+    """q* = action_offset + action_scale * clip(action, +-action_clip), with the contract's arrays made once."""
+
+    def __init__(self, contract) -> None:
+        self.offset = np.asarray(contract.action_offset, dtype=np.float64)
+        self.scale = np.asarray(contract.action_scale, dtype=np.float64)
+        self.clip = float(contract.action_clip)
+
+    def __call__(self, action: np.ndarray) -> np.ndarray:
+        a = np.minimum(np.maximum(np.asarray(action, dtype=np.float64), -self.clip), self.clip)
+        return self.offset + self.scale * a
+
+
 def action_to_joint_targets(contract, action: np.ndarray) -> np.ndarray:
-    """q* = action_offset + action_scale * clip(action, +-action_clip); (J,) or (N, J)."""
-    a = np.clip(np.asarray(action, dtype=np.float64), -contract.action_clip, contract.action_clip)
-    return np.asarray(contract.action_offset) + np.asarray(contract.action_scale) * a
+    """q* = action_offset + action_scale * clip(action, +-action_clip); (J,) or (N, J). Loops keep an ActionMap."""
+    return ActionMap(contract)(action)

@@ -61,9 +61,9 @@ class JointLimits:
 
 def roll_pitch_from_gravity(gravity_b: np.ndarray) -> tuple[float, float]:
     """roll = asin(|g.y|), pitch = atan2(g.x, -g.z): see SafetyEnvelope."""
-    g = np.asarray(gravity_b, dtype=np.float64).reshape(3)
-    g = g / max(float(np.linalg.norm(g)), 1e-12)
-    return math.asin(min(1.0, abs(float(g[1])))), math.atan2(float(g[0]), float(-g[2]))
+    gx, gy, gz = (float(v) for v in np.asarray(gravity_b).reshape(3))
+    norm = max(math.sqrt(gx * gx + gy * gy + gz * gz), 1e-12)
+    return math.asin(min(1.0, abs(gy) / norm)), math.atan2(gx, -gz)
 
 
 @dataclass
@@ -127,7 +127,8 @@ class Supervisor:
     @staticmethod
     def check_finite(what: str, values: np.ndarray) -> Trip | None:
         values = np.asarray(values)
-        if np.all(np.isfinite(values)):
+        # one float64 reduction is NaN/Inf exactly when an entry is (finite float32 values cannot overflow it)
+        if math.isfinite(float(np.add.reduce(values, axis=None, dtype=np.float64))):
             return None
         bad = np.flatnonzero(~np.isfinite(values.reshape(-1)))
         return Trip("non_finite", f"{what} has {bad.size} NaN/Inf entries (first at index {int(bad[0])})")

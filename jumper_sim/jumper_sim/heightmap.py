@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
+from typing import Any
 
 import numpy as np
 
@@ -84,6 +85,18 @@ def yaw_from_quat_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
+def as_grid_spec(spec: Any) -> GridSpec:
+    """This module's GridSpec from any object with its five fields (e.g. jumper_policy.contract.GridSpec, which
+    travels in the policy's ONNX metadata)."""
+    if isinstance(spec, GridSpec):
+        return spec
+    try:
+        return GridSpec(int(spec.rows), int(spec.cols), float(spec.resolution_m), float(spec.offset_x_m),
+                        float(spec.offset_y_m))
+    except AttributeError as exc:
+        raise TypeError(f"a grid spec needs rows, cols, resolution_m, offset_x_m, offset_y_m: {exc}") from None
+
+
 def _check_batch(centre_xy: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     centre = np.asarray(centre_xy, dtype=np.float64)
     yaw = np.asarray(yaw, dtype=np.float64)
@@ -104,13 +117,14 @@ def _grid_xy(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec,
     return x, y
 
 
-def grid_points_world(centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> np.ndarray:
+def grid_points_world(centre_xy: np.ndarray, yaw: np.ndarray, spec: Any) -> np.ndarray:
     """World xy (N, rows*cols, 2) of the grid points for anchors centre_xy (N, 2) with headings yaw (N,)."""
-    return np.stack(_grid_xy(centre_xy, yaw, spec), axis=-1)
+    return np.stack(_grid_xy(centre_xy, yaw, as_grid_spec(spec)), axis=-1)
 
 
-def sample_grid(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, spec: GridSpec) -> np.ndarray:
+def sample_grid(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, spec: Any) -> np.ndarray:
     """World terrain heights (N, rows*cols) float64 under the grid points."""
+    spec = as_grid_spec(spec)
     centre, yaw = _check_batch(centre_xy, yaw)
     out = np.empty((centre.shape[0], spec.n_points), dtype=np.float64)
     # a few thousand points per pass keep the temporaries in cache (bench/bench_heightmap.py: ~2x faster)
@@ -123,7 +137,7 @@ def sample_grid(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarra
 
 
 def sample_grid_relative(height_field: HeightField, centre_xy: np.ndarray, yaw: np.ndarray, base_z: np.ndarray,
-                         spec: GridSpec) -> np.ndarray:
+                         spec: Any) -> np.ndarray:
     """Terrain height minus base height (N, rows*cols) float32: the value heightmap messages and observations carry.
 
     For the body grid centre_xy is the base xy; for the foot grid it is the stance foot's xy, with the base yaw and

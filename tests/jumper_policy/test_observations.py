@@ -144,3 +144,15 @@ def test_action_to_joint_targets(contract):
     assert np.allclose(q[:6], default[:6] + 0.25)
     assert np.allclose(q[6:], default[6:] - 0.25 * 100.0)  # clipped at action_clip = 100
     assert action_to_joint_targets(contract, np.zeros((3, 12))).shape == (3, 12)
+
+
+def test_direct_path_equals_per_term_path_bit_for_bit(contract):
+    """build() writes terms straight into the output; term_values() (the history path) must give the same bits."""
+    builder = ObservationBuilder.from_contract(contract)
+    inp = _random_inputs(np.random.default_rng(4), 7, contract)
+    direct = builder.build(inp)
+    per_term = np.concatenate(builder.term_values(inp), axis=1)
+    assert direct.dtype == per_term.dtype == np.float32
+    assert np.array_equal(direct, per_term)
+    hist = builder.make_history(7)
+    assert np.array_equal(builder.build(inp, hist), direct)  # history 1 everywhere: history changes nothing

@@ -116,3 +116,28 @@ def test_config_from_yaml(repo_root, tmp_path):
     path.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=r"foot\.radius_m: unknown key.*rows, cols"):
         H.load_heightmap_config(path)
+
+
+def test_any_spec_with_the_five_fields_works():
+    """The policy contract carries its own GridSpec (jumper_policy may not be imported here): same fields, same grid."""
+    import collections
+
+    ContractGrid = collections.namedtuple("ContractGrid", "rows cols resolution_m offset_x_m offset_y_m")
+    field = T.make_terrain("T3_rough", 9, seed=1).height_field
+    centres, yaw = np.array([[3.0, 0.5]]), np.array([0.3])
+    np.testing.assert_array_equal(H.sample_grid(field, centres, yaw, ContractGrid(9, 9, 0.05, 0.1, 0.0)),
+                                  H.sample_grid(field, centres, yaw, H.GridSpec(9, 9, 0.05, 0.1, 0.0)))
+    with pytest.raises(TypeError, match="rows, cols, resolution_m"):
+        H.sample_grid(field, centres, yaw, object())
+
+
+def test_many_robots_in_several_passes_match_one_by_one():
+    field = T.make_terrain("T6_stones", 5, seed=2).height_field
+    rng = np.random.default_rng(5)
+    n = 300  # more robots than one pass holds for the body grid
+    centres = np.stack([rng.uniform(0.0, 6.0, n), rng.uniform(-3.0, 3.0, n)], axis=-1)
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    batched = H.sample_grid(field, centres, yaw, BODY)
+    single = np.concatenate([H.sample_grid(field, centres[i:i + 1], yaw[i:i + 1], BODY) for i in range(n)])
+    np.testing.assert_array_equal(batched, single)
+    np.testing.assert_array_equal(batched, field.sample(H.grid_points_world(centres, yaw, BODY)))

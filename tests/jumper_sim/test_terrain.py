@@ -186,6 +186,12 @@ def test_spawn_is_the_origin_on_a_flat_platform_and_goal_on_the_far_side():
             np.testing.assert_allclose(goal_h, 0.0, atol=1e-6, err_msg=kind)
 
 
+@pytest.mark.parametrize("kind", ["T1_balancing", "T2_hopping"])
+def test_flat_kinds_are_flat_at_every_level(kind):
+    for level in (0, 5, 9):
+        assert not T.make_terrain(kind, level, seed=level).height_field.heights_m.any()
+
+
 @pytest.mark.parametrize("level, expected", [(0, 0.10), (5, 0.35), (9, 0.60)])
 def test_gap_width(level, expected):
     terrain = T.make_terrain("T5_gap", level)
