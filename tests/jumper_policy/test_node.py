@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
-jumper_msgs = pytest.importorskip("jumper_msgs.msg")
-
-from jumper_msgs.msg import ControllerStatus, JointCommand  # noqa: E402
-from jumper_msgs.srv import SetMode  # noqa: E402
+try:
+    from jumper_msgs.msg import ControllerStatus, JointCommand
+    from jumper_msgs.srv import SetMode
+except ImportError:  # outside the ROS environment `jumper_msgs` is only the source folder
+    pytest.skip("jumper_msgs not built/sourced: run through scripts/with_ros.sh (make test)", allow_module_level=True)
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
