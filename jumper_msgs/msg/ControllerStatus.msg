@@ -6,7 +6,7 @@ uint8 MODE_PASSIVE = 0             # zero gains, zero torque: the robot is limp
 uint8 MODE_STAND = 1               # PD to the default (home) pose
 uint8 MODE_POLICY = 2              # the loaded policy drives the joint targets
 uint8 MODE_DAMPING = 3             # kp = 0, damping only: the safe state a safety trip falls back to
-uint8 mode
+uint8 mode                         # one of MODE_*
 
 string last_trip_reason            # human-readable cause of the last safety trip; empty if none since start
 uint32 trip_count                  # safety trips since start

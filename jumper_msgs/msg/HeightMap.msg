@@ -4,10 +4,10 @@
 # header.stamp: the (sim) time the heights were sampled.
 std_msgs/Header header
 
-# Which grid this is: centred at the base, or at the designated stance foot.
-uint8 REGION_BODY = 0
-uint8 REGION_FOOT = 1
-uint8 region
+# Which grid this is.
+uint8 REGION_BODY = 0              # grid centred at the base
+uint8 REGION_FOOT = 1              # grid centred at the designated stance foot
+uint8 region                       # one of REGION_*
 
 # Grid geometry. Sample (r, c), 0 <= r < rows, 0 <= c < cols, lies in the yaw-aligned base frame at
 #   origin.position + ((r - (rows - 1) / 2) * resolution, (c - (cols - 1) / 2) * resolution, 0)
