@@ -4,7 +4,9 @@ A GridSpec is a rows x cols grid of points, spacing resolution_m, centred on an 
 the stance foot for the foot grid) plus (offset_x_m, offset_y_m) in the anchor's yaw frame. Point (i, j) has local
 coordinates x = offset_x + (i - (rows-1)/2) res (forward), y = offset_y + (j - (cols-1)/2) res (left) and flat index
 i * cols + j (row-major, x along rows): index 0 is the rear-right corner. Only the yaw of the base turns the grid
-(IsaacLab's yaw-only ray caster), so the points stay horizontal when the body pitches or rolls.
+(IsaacLab's yaw-only ray caster), so the points stay horizontal when the body pitches or rolls. The yaw to pass is
+jumper_sim.rotations.heading_yaw(base_quat_wxyz), the one heading the trainer, sim_node and controller share (it
+stays defined in the nose-down handstand, where the body x axis points down).
 
 Heights come from HeightField.sample, the same triangulated surface MuJoCo collides with, so they equal mj_ray
 straight down. Values passed between packages are terrain height minus base height (m, negative below the robot):
@@ -75,14 +77,6 @@ def load_heightmap_config(path: str | pathlib.Path | None = None) -> HeightmapCo
         return from_mapping(HeightmapConfig, data)
     except ConfigError as exc:
         raise ConfigError(f"{path or config_path()}: heightmaps.{exc}") from None
-
-
-def yaw_from_quat_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Heading (rad) of body quaternions (N, 4) in MuJoCo's w, x, y, z order: the angle of the body x axis
-    projected on the world xy plane."""
-    q = np.asarray(quat_wxyz, dtype=np.float64)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def as_grid_spec(spec: Any) -> GridSpec:

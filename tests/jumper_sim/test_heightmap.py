@@ -47,15 +47,6 @@ def test_grid_turns_with_yaw():
     np.testing.assert_allclose(world[1], [[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]], atol=1e-12)
 
 
-def test_yaw_from_quaternion_ignores_pitch_and_roll():
-    yaw = 0.7
-    q_yaw = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-    q_pitch = np.array([np.cos(0.4), 0.0, np.sin(0.4), 0.0])  # 0.8 rad nose down
-    q = np.empty(4)
-    mujoco.mju_mulQuat(q, q_yaw, q_pitch)
-    np.testing.assert_allclose(H.yaw_from_quat_wxyz(np.stack([q_yaw, q])), [yaw, yaw], atol=1e-12)
-
-
 @pytest.mark.parametrize("kind", ["T3_rough", "T4_stairs", "T5_gap", "T6_stones"])
 def test_sample_grid_equals_mj_ray(kind):
     terrain = T.make_terrain(kind, 9, seed=7)
