@@ -49,9 +49,15 @@ def _flat_contract(contract_factory, **overrides):
 class FakeRobot:
     """Publishes JointState and Imu at 200 Hz (names in a driver's own order) and records what comes back."""
 
-    def __init__(self, joint_names) -> None:
+    def __init__(self, joint_names, sim_speed: float | None = None) -> None:
         rclpy.init()
         self.node = rclpy.create_node("fake_robot")
+        self.sim_speed = sim_speed  # publish /clock at this fraction of real time (None: no sim clock)
+        self.sim_time_s = 0.0
+        if sim_speed is not None:
+            from rosgraph_msgs.msg import Clock
+
+            self.clock_pub = self.node.create_publisher(Clock, "/clock", 10)
         self.names = list(reversed(joint_names))
         self.q = np.array([0.0, 0.9, -1.8] * 4)[::-1].copy()
         self.js_pub = self.node.create_publisher(JointState, "/joint_states", qos_profile_sensor_data)
@@ -79,6 +85,14 @@ class FakeRobot:
         while not self._stop:
             deadline += 0.005
             time.sleep(max(0.0, deadline - time.monotonic()))
+            if self.sim_speed is not None:
+                from rosgraph_msgs.msg import Clock
+
+                self.sim_time_s += 0.005 * self.sim_speed
+                sec = int(self.sim_time_s)
+                msg = Clock()
+                msg.clock.sec, msg.clock.nanosec = sec, int(round((self.sim_time_s - sec) * 1e9))
+                self.clock_pub.publish(msg)
             if not self.sending:
                 continue
             js = JointState(name=self.names, position=self.q.tolist(), velocity=[0.0] * 12)
@@ -119,6 +133,27 @@ def robot(contract):
     r = FakeRobot(contract.joint_names)
     yield r
     r.close()
+
+
+def test_use_sim_time_ticks_on_the_sim_clock(launcher, contract, tmp_path, contract_factory, linear_policy_writer):
+    """With /clock at half real time, commands are 20 ms apart in sim time and come at 25 Hz of wall time."""
+    path = tmp_path / "policy.onnx"
+    linear_policy_writer(path, _flat_contract(contract_factory))
+    robot = FakeRobot(contract.joint_names, sim_speed=0.5)
+    try:
+        proc = launcher.start("jumper_policy", "controller", params={
+            "policy_path": str(path), "autostart": True, "stand_duration_s": 0.2, "use_sim_time": True})
+        robot.wait(lambda: robot.mode() == ControllerStatus.MODE_POLICY, 20.0, f"POLICY mode\n{proc.tail()}")
+        start = len(robot.commands)
+        time.sleep(2.0)
+        window = [m for _, m in robot.commands[start:]]
+        assert 35 <= len(window) <= 60, f"{len(window)} commands in 2 s of wall time at half speed"
+        stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in window])
+        assert abs(np.median(np.diff(stamps)) - 0.02) < 0.002
+        assert stamps[-1] <= robot.sim_time_s + 0.05  # stamped with sim time, not wall time
+        launcher.check_alive()
+    finally:
+        robot.close()
 
 
 def test_rate_autostart_and_damping_when_sensors_stop(launcher, robot, tmp_path, contract_factory, linear_policy_writer):
