@@ -411,3 +411,26 @@ def test_coarser_grids_for_stage_2_terrains(resolution):
             T.make_terrain("T5_gap", 0, cfg=cfg)
     with pytest.raises(ConfigError, match="two grid cells"):
         T.make_terrain("T6_stones", 0, cfg=cfg)
+
+
+@pytest.mark.parametrize("kind", T.KINDS)
+def test_go2_stands_on_the_spawn_platform(kind):
+    """The real Go2 (jumper_sim.model) dropped at the spawn point of a level-9 tile lands on its feet on the start
+    platform: no body part but the feet touches the terrain, and the base settles at standing height above it."""
+    from jumper_sim import robot
+    from jumper_sim.config import PhysicsConfig
+    from jumper_sim.model import ModelIndex, build_model, home_qpos
+
+    terrain = T.make_terrain(kind, 9, seed=3)
+    model = build_model(PhysicsConfig(), terrain)
+    index = ModelIndex.of(model)
+    data = mujoco.MjData(model)
+    data.qpos[:] = home_qpos(model, xy=terrain.start_xy_m, z=terrain.start_z_m + robot.DEFAULT_BASE_HEIGHT_M + 0.02)
+    data.ctrl[index.pd_ctrl] = robot.DEFAULT_JOINT_POS
+    for _ in range(int(1.0 / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    touching = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) for c in data.contact[:data.ncon]
+                for g in c.geom if g != index.terrain_geom}
+    assert touching == set(robot.LEG_NAMES), f"{kind}: touching the terrain: {touching}"
+    height = data.qpos[index.root_qpos + 2] - terrain.start_z_m
+    assert 0.15 < height < 0.35, f"{kind}: base {height:.3f} m above the platform"
