@@ -36,7 +36,10 @@ env:
     - {name: termination, weight: -200.0}
     - {name: lin_vel_z_l2, weight: -0.5}
     - {name: ang_vel_xy_l2, weight: -0.05}
-    - {name: orientation_l2, weight: -1.0, params: {gravity_target: [1.0, 0.0, 0.0]}}
+    # Table I's -1.0 (a monopedal-stage weight) costs 2/s while standing, more than the Playground rewards pay
+    # there: every step would be a loss and ending the episode early the best policy. -0.25 keeps standing worth
+    # living (+0.3/s) and the handstand the best pose (+2/s).
+    - {name: orientation_l2, weight: -0.25, params: {gravity_target: [1.0, 0.0, 0.0]}}
     - {name: joint_torques_l2, weight: -1.0e-5}
     - {name: action_rate_l2, weight: -0.01}
     - {name: action_smoothness_l2, weight: -0.01}

@@ -97,6 +97,10 @@ class Runner:
                 s.advantages, s.returns = compute_gae(s.rewards, s.values, s.dones, s.timeout_values, last_values,
                                                       cfg.ppo.gamma, cfg.ppo.lam)
                 losses = self.ppo.update(s, self.generator)
+                # Normaliser statistics move only between iterations: updating them while collecting (rsl_rl) makes
+                # the stored old means disagree with the network at the same weights, which the adaptive-KL
+                # schedule reads as a huge policy step and answers by collapsing the learning rate.
+                self.policy.update_normalizers(s.obs.flatten(0, 1), s.critic_obs.flatten(0, 1))
                 s.clear()
                 t2 = time.perf_counter()
                 self.iteration += 1
@@ -130,7 +134,6 @@ class Runner:
             obs = torch.from_numpy(self.obs)
             critic_obs = torch.from_numpy(self.critic_obs)
             with torch.no_grad():
-                self.policy.update_normalizers(obs, critic_obs)
                 dist = self.policy.distribution(obs)
                 actions = dist.sample()
                 log_prob = dist.log_prob(actions).sum(-1)
