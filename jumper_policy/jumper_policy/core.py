@@ -119,6 +119,7 @@ class ControllerCore:
         self.policy: OnnxPolicy | None = None
         self.policy_problems: list[str] = []
         self.needed = ["joint_states", "imu"]  # inputs the policy reads; heightmaps and odometry added per contract
+        self._last_now = float("-inf")
         self.policy_path = None if policy_path is None else pathlib.Path(policy_path)
         self._load_policy()
 
@@ -262,7 +263,8 @@ class ControllerCore:
                 now_s, self.latest.rx_s, self.needed, self.control_period_s
             )
             if stale:
-                problems.append(f"inputs not fresh ({stale.reason})")
+                why = f"; last rejected input: {self.last_rejection}" if self.last_rejection else ""
+                problems.append(f"inputs not fresh ({stale.reason}){why}")
             result = self.modes.request(Mode.POLICY, now_s, policy_problems=problems)
             if result.ok and result.message != "already in policy":
                 self._enter_policy()
@@ -295,9 +297,10 @@ class ControllerCore:
             h = self.latest.height_body  # values are terrain - base; the median ignores a gap or a step in the grid
             k = h.size // 2
             return float(-np.partition(h, k)[k])
-        if self.latest.base_pos_w is not None and "odom" in self.latest.rx_s:
-            return float(self.latest.base_pos_w[2])  # flat-ground stages: odometry z is the height
-        return None
+        t = self.latest.rx_s.get("odom")
+        if t is not None and self.latest.base_pos_w is not None and self._last_now - t <= self.config.supervisor.stale_odom_s:
+            return float(self.latest.base_pos_w[2])  # flat-ground stages: fresh odometry z is the height
+        return None  # no fresh estimate: the envelope checks attitude only
 
     def observation_inputs(self) -> ObservationInputs:
         lt = self.latest
@@ -339,6 +342,7 @@ class ControllerCore:
 
     def tick(self, now_s: float) -> TickResult:
         start = time.perf_counter()
+        self._last_now = now_s
         result = TickResult(command=None, mode=self.modes.mode, compute_s=0.0)  # type: ignore[arg-type]
         if self.supervisor.estop_latched and self.modes.mode != Mode.DAMPING:
             result.transitions.append(self.modes.trip("estop: latched", now_s).message)

@@ -33,6 +33,26 @@ REPO_POLICIES = pathlib.Path(__file__).resolve().parents[2] / "models" / "polici
 BUILTIN_PARAMETERS = ROS_PARAMETERS | {"start_type_description_service"}
 
 
+def _guarded(callback):
+    """Subscription/service callbacks never take the node down: an unexpected error is logged and counted."""
+
+    def run(self, *args):
+        try:
+            return callback(self, *args)
+        except Exception as exc:  # the core rejects bad input itself; this is for what nobody foresaw
+            self._callback_errors += 1
+            n = self._callback_errors
+            if n & (n - 1) == 0:
+                self.get_logger().error(f"{callback.__name__} failed ({n} so far): {type(exc).__name__}: {exc}")
+            if args and isinstance(args[-1], SetMode.Response):  # a service still answers, with the reason
+                args[-1].success, args[-1].message = False, f"internal error: {type(exc).__name__}: {exc}"
+                return args[-1]
+            return None
+
+    run.__name__ = callback.__name__
+    return run
+
+
 def _policy_roots() -> list[pathlib.Path]:
     roots = []
     try:
@@ -79,6 +99,7 @@ class ControllerNode(Node):
                 f"{1.0 / c.control_period_s:.0f} Hz) loaded and validated"
             )
         self._lock = threading.Lock()
+        self._callback_errors = 0
         self._sim_time = bool(self.get_parameter("use_sim_time").value)
 
         t = cfg.topics
@@ -145,51 +166,60 @@ class ControllerNode(Node):
         if n & (n - 1) == 0:  # 1st, 2nd, 4th, 8th ...: visible without flooding at the sensor rate
             self.get_logger().warning(f"rejected input ({n} so far from {source}): {reason}")
 
+    @_guarded
     def _on_joint_state(self, msg: JointState) -> None:
         with self._lock:
             reason = self.core.on_joint_state(msg.name, msg.position, msg.velocity, self._now_s())
         self._log_rejection("joint_states", reason)
 
+    @_guarded
     def _on_imu(self, msg: Imu) -> None:
         o, w = msg.orientation, msg.angular_velocity
         with self._lock:
             reason = self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), self._now_s())
         self._log_rejection("imu", reason)
 
+    @_guarded
     def _on_heightmap(self, msg: HeightMap, region: str) -> None:
         p = msg.origin.position
         with self._lock:
             reason = self.core.on_heightmap(region, msg.rows, msg.cols, msg.resolution, (p.x, p.y), msg.heights, self._now_s())
         self._log_rejection(region, reason)
 
+    @_guarded
     def _on_odom(self, msg: Odometry) -> None:
         p, o, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
         with self._lock:  # nav_msgs/Odometry's twist is in child_frame_id (the base): already body frame
             reason = self.core.on_odom((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), (v.x, v.y, v.z), self._now_s())
         self._log_rejection("odom", reason)
 
+    @_guarded
     def _on_cmd_vel(self, msg: Twist) -> None:
         with self._lock:
             reason = self.core.on_cmd_vel(msg.linear.x, msg.linear.y, msg.angular.z)
         self._log_rejection("cmd_vel", reason)
 
+    @_guarded
     def _on_goal(self, msg: PoseStamped) -> None:
         with self._lock:
             reason = self.core.on_goal(msg.pose.position.x, msg.pose.position.y)
         self._log_rejection("goal_pose", reason)
 
+    @_guarded
     def _on_estop(self, msg: Bool) -> None:
         with self._lock:
             result = self.core.on_estop(bool(msg.data), self._now_s())
         if result:
             self.get_logger().error(f"E-STOP: {result}")
 
+    @_guarded
     def _on_episode(self, msg: EpisodeStatus) -> None:
         with self._lock:
             result = self.core.on_episode(msg.episode_index, self._now_s())
         if result:
             self.get_logger().info(f"episode {msg.episode_index}: {result}")
 
+    @_guarded
     def _on_set_mode(self, request: SetMode.Request, response: SetMode.Response) -> SetMode.Response:
         with self._lock:
             result = self.core.request_mode(request.mode, self._now_s())
@@ -312,6 +342,7 @@ class ControllerNode(Node):
             "tick_period_ms": f"{self._period_ms:.3f}",
             "tick_compute_us": f"{self._compute_us:.1f}",
             "missed_deadlines": self._missed,
+            "callback_errors": self._callback_errors,
             "use_sim_time": self._sim_time,
         }
         d.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]

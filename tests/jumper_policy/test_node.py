@@ -68,6 +68,10 @@ class FakeRobot:
         self.node.create_subscription(JointCommand, "/joint_command", self._on_cmd, reliable)
         self.node.create_subscription(ControllerStatus, "/controller_status", self.status.append, 10)
         self.set_mode = self.node.create_client(SetMode, "/controller/set_mode")
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.diagnostics: list = []
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 10)
         self.sending = True
         self._stop = False
         self._executor = rclpy.executors.SingleThreadedExecutor()
@@ -210,5 +214,27 @@ def test_bad_models_are_refused(launcher, robot, tmp_path, contract_factory, lin
     assert robot.mode() == ControllerStatus.MODE_STAND
     time.sleep(0.5)
     launcher.check_alive()  # both refused models leave the node running (commanding PASSIVE/STAND)
+
+    # malformed sensor messages are rejected and counted, never a crash
+    bad_js = [JointState(name=robot.names[:11], position=[0.0] * 11, velocity=[0.0] * 11),
+              JointState(name=robot.names, position=[0.0] * 12, velocity=[0.0] * 3),
+              JointState(name=robot.names, position=[float("nan")] * 12, velocity=[0.0] * 12)]
+    imu = Imu()
+    imu.orientation.w = 0.5
+    for msg in bad_js:
+        robot.js_pub.publish(msg)
+    robot.imu_pub.publish(imu)
+    time.sleep(0.5)
+
+    def rejected():
+        for arr in reversed(robot.diagnostics):
+            for st in arr.status:
+                values = {kv.key: kv.value for kv in st.values}
+                if "rejected_inputs" in values and values["rejected_inputs"] != "{}":
+                    return values["rejected_inputs"]
+        return None
+    robot.wait(lambda: rejected() is not None and "joint_states" in rejected() and "imu" in rejected(), 5.0,
+               "diagnostics counting rejected inputs")
+    launcher.check_alive()
     assert "policy refused" in proc.tail(200)
     assert "not a loadable ONNX model" in bad.tail(200)
