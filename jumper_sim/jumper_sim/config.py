@@ -265,3 +265,109 @@ def load_yaml(path: str | pathlib.Path, cls: type[T], section: str | None = None
         return from_mapping(cls, data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+
+
+@dataclasses.dataclass(frozen=True)
+class SimTopics:
+    joint_states: str = "/joint_states"
+    imu: str = "/imu"
+    height_body: str = "/heightmap/body"
+    height_foot: str = "/heightmap/foot"
+    odom: str = "/odom"
+    episode_status: str = "/episode_status"
+    joint_command: str = "/joint_command"
+    real_time_factor: str = "/sim/real_time_factor"
+    reset_service: str = "/sim/reset"
+    pause_service: str = "/sim/pause"
+    step_service: str = "/sim/step"
+
+
+@dataclasses.dataclass(frozen=True)
+class SimNodeConfig:
+    """sim_node parameters (config/sim.yaml, `sim_node: ros__parameters:`; nested keys are dotted ROS names).
+
+    clock_mode: "realtime" paces sim time to the wall clock (times real_time_factor); "lockstep" runs as fast as
+    it can and publishes /clock, and with lockstep_period_s > 0 waits after every such period of sim time for a
+    new JointCommand (at most lockstep_timeout_s of wall time), so a closed loop runs faster than real time without
+    the controller falling behind. Rates are in sim time and rounded to whole physics steps.
+    command_timeout_s: a JointCommand older than this (sim time) switches to damping (kp 0, sim.damping_kd); before
+    the first command of an episode the start pose is held (sim.hold_start_pose).
+    terrain: a jumper_sim.terrain kind (T1_balancing ... T6_stones) or "plane" (an infinite flat plane).
+    terrain_config_path / heightmap_config_path: "" = config/terrain.yaml (installed copy when installed).
+    video_path: "" = no video; *.gif or *.webp records offscreen at video_fps of sim time, written at shutdown.
+    """
+
+    sim: SimConfig = SimConfig()
+    terrain: str = "plane"
+    level: int = 0
+    seed: int = 0
+    terrain_config_path: str = ""
+    heightmap_config_path: str = ""
+    clock_mode: str = "realtime"
+    real_time_factor: float = 1.0
+    lockstep_period_s: float = 0.0
+    lockstep_timeout_s: float = 1.0
+    start_paused: bool = False
+    step_count: int = 10
+    command_timeout_s: float = 0.1
+    joint_state_rate_hz: float = 500.0
+    imu_rate_hz: float = 500.0
+    heightmap_rate_hz: float = 50.0
+    odom_rate_hz: float = 50.0
+    clock_rate_hz: float = 500.0
+    episode_status_rate_hz: float = 10.0
+    world_frame: str = "world"
+    base_frame: str = "base"
+    imu_frame: str = "imu"
+    heightmap_frame: str = "base_yaw"
+    topics: SimTopics = SimTopics()
+    viewer: bool = False
+    video_path: str = ""
+    video_fps: float = 25.0
+
+    def __post_init__(self) -> None:
+        _choice(self.clock_mode, "clock_mode", ("realtime", "lockstep"))
+        _require(self.real_time_factor > 0.0, "real_time_factor", f"{self.real_time_factor} must be > 0")
+        _require(self.lockstep_period_s >= 0.0, "lockstep_period_s", f"{self.lockstep_period_s} must be >= 0")
+        _require(self.lockstep_timeout_s > 0.0, "lockstep_timeout_s", f"{self.lockstep_timeout_s} must be > 0")
+        _require(self.step_count >= 1, "step_count", f"{self.step_count} must be >= 1")
+        _require(self.command_timeout_s > 0.0, "command_timeout_s", f"{self.command_timeout_s} must be > 0")
+        _require(self.level >= 0, "level", f"{self.level} must be >= 0")
+        _require(self.seed >= 0, "seed", f"{self.seed} must be >= 0")
+        physics_rate = 1.0 / self.sim.physics.timestep_s
+        for key in ("joint_state_rate_hz", "imu_rate_hz", "heightmap_rate_hz", "odom_rate_hz", "clock_rate_hz",
+                    "episode_status_rate_hz"):
+            rate = getattr(self, key)
+            _require(0.0 < rate <= physics_rate * (1 + 1e-9), key,
+                     f"{rate} must be in (0, {physics_rate:g}] (the physics rate 1 / sim.physics.timestep_s)")
+        _require(self.video_fps > 0.0, "video_fps", f"{self.video_fps} must be > 0")
+
+    def every_n_steps(self, rate_hz: float) -> int:
+        """Physics steps between two publications at rate_hz."""
+        return max(1, int(round(1.0 / (rate_hz * self.sim.physics.timestep_s))))
+
+
+def flatten(config: Any, prefix: str = "") -> dict[str, Any]:
+    """Dotted-name view of a config dataclass (ROS parameter names): {'sim.physics.timestep_s': 0.002, ...}."""
+    out: dict[str, Any] = {}
+    for key, value in to_mapping(config).items():
+        if isinstance(value, dict):
+            out.update(flatten(getattr(config, key), f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def unflatten(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Inverse of flatten: {'a.b': 1} -> {'a': {'b': 1}}."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        parts = name.split(".")
+        node = out
+        for part in parts[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"{name}: {'.'.join(parts[:-1])} is a value, not a group")
+            node = child
+        node[parts[-1]] = value
+    return out

@@ -177,6 +177,7 @@ class RobotSim:
             randomize_envs(self.sim, np.array([0]), rng, s2r.randomization)
             qpos = jitter_joints(qpos[None], self.sim, rng, s2r.randomization.init_joint_noise_rad)[0]
         self.sim.set_state(np.array([0]), qpos[None])
+        self._reset_qpos = qpos
         self._start_time = float(self.sim.time_s[0])
         self._start_xy = qpos[:2].copy()
         self._pending: collections.deque[tuple[float, JointTargets]] = collections.deque()
@@ -258,6 +259,12 @@ class RobotSim:
             self._activate_due()
             active = self._active
             self.sim.step(active.q[None], tau_ff=active.tau_ff[None], dq_target=active.dq[None])
+            if self.sim.unstable[0]:
+                # MuJoCo flagged diverging accelerations: end the episode and restart the state, never crash
+                self.sim.set_state(np.array([0]), self._reset_qpos[None])
+                self._start_time = self.time_s
+                self._status = EpisodeState(Termination.FALL, "MuJoCo reported an unstable simulation; state reset "
+                                            "to the start pose", self.episode_time_s, self._distance_to_goal())
             self._touch_groups |= self.sim.forbidden_contact[0]
             self._touch_feet |= self.sim.foot_contact[0]
 

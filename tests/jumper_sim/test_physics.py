@@ -196,3 +196,15 @@ def test_noise_and_domain_randomization_are_off_by_default_and_seeded_when_on(pl
     base = robot.BASE_BODY_NAME
     nominal = plane_sim.sim.model.body(base).mass[0]
     assert abs(masses[2][plane_sim.sim.model.body(base).id] - nominal) <= 1.0
+
+
+def test_an_unstable_simulation_ends_the_episode_instead_of_crashing():
+    sim = RobotSim(SimConfig())
+    # the torque clamp keeps commands from blowing the model up: make the joints' damping hugely negative instead
+    sim.sim.model_field("dof_damping")[0, sim.sim.index.joint_dof] = -1e6
+    sim.step()
+    status = sim.status()
+    assert status.termination == Termination.FALL and "unstable" in status.reason
+    assert np.isfinite(sim.sim.qpos).all() and np.abs(sim.sim.qvel).max() < 1e3
+    sim.step(10)  # keeps running
+    assert sim.status().termination == Termination.FALL

@@ -1,0 +1,437 @@
+"""`sim_node`: the ROS 2 face of jumper_sim.physics.RobotSim (the only module of jumper_sim that imports rclpy).
+
+It declares the parameters (config/sim.yaml), converts messages to arrays for the core and back, and runs the
+physics in its own thread: every physics step, then the publications that are due at their sim-time rates. The
+executor thread only handles subscriptions and services; both threads share the core under one lock.
+
+Publishes (stamped with sim time): JointState and Imu (SensorData QoS), HeightMap body + foot, Odometry (ground
+truth: pose in world_frame, twist in base_frame), /clock, EpisodeStatus (at its rate, and at once on a termination
+or reset), the measured real-time factor (std_msgs/Float64, 1 Hz of wall time). Subscribes JointCommand. Services:
+ResetSim, pause (std_srvs/SetBool: true pauses) and step (std_srvs/Trigger: `step_count` physics steps while paused).
+"""
+
+from __future__ import annotations
+
+import array
+import os
+import sys
+import threading
+import time
+
+# MuJoCo picks its GL backend once, at import: without a display only EGL can render offscreen (video_path).
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from builtin_interfaces.msg import Time  # noqa: E402
+from jumper_msgs.msg import EpisodeStatus, HeightMap, JointCommand  # noqa: E402
+from jumper_msgs.srv import ResetSim  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from jumper_sim import robot, rotations  # noqa: E402
+from jumper_sim.config import ConfigError, SimNodeConfig, flatten, from_mapping, unflatten  # noqa: E402
+from jumper_sim.physics import CommandError, RobotSim, StartPose, Termination  # noqa: E402
+
+NODE_NAME = "sim_node"
+# parameters rclpy declares by itself
+BUILTIN_PARAMETERS = {"use_sim_time", "start_type_description_service"}
+
+
+def _stamp(seconds: float) -> Time:
+    nanoseconds = int(round(seconds * 1e9))
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def _xyzw(quat_wxyz: np.ndarray) -> tuple[float, float, float, float]:
+    return float(quat_wxyz[1]), float(quat_wxyz[2]), float(quat_wxyz[3]), float(quat_wxyz[0])
+
+
+class _Throttle:
+    """Log the 1st, 2nd, 4th, 8th ... occurrence: visible without flooding at the command rate."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self) -> bool:
+        self.count += 1
+        return self.count & (self.count - 1) == 0
+
+
+class SimNode(Node):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__(NODE_NAME, automatically_declare_parameters_from_overrides=True, **node_kwargs)
+        self.config = self._read_parameters()
+        cfg = self.config
+        from jumper_sim import heightmap, terrain
+
+        terrain_config = terrain.load_terrain_config(cfg.terrain_config_path or None)
+        self._heightmap_config = heightmap.load_heightmap_config(cfg.heightmap_config_path or None)
+        self.core = RobotSim(cfg.sim, terrain_config, kind=cfg.terrain, level=cfg.level, seed=cfg.seed)
+        self._dt = self.core.timestep_s
+        self._lock = threading.Lock()
+        self._command_arrived = threading.Condition(self._lock)
+
+        t = cfg.topics
+        sensor = qos_profile_sensor_data
+        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.joint_pub = self.create_publisher(JointState, t.joint_states, sensor)
+        self.imu_pub = self.create_publisher(Imu, t.imu, sensor)
+        self.height_body_pub = self.create_publisher(HeightMap, t.height_body, sensor)
+        self.height_foot_pub = self.create_publisher(HeightMap, t.height_foot, sensor)
+        self.odom_pub = self.create_publisher(Odometry, t.odom, sensor)
+        self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self.status_pub = self.create_publisher(EpisodeStatus, t.episode_status, reliable)
+        self.rtf_pub = self.create_publisher(Float64, t.real_time_factor, reliable)
+        self.create_subscription(JointCommand, t.joint_command, self._on_command,
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self.create_service(ResetSim, t.reset_service, self._on_reset)
+        self.create_service(SetBool, t.pause_service, self._on_pause)
+        self.create_service(Trigger, t.step_service, self._on_step)
+
+        self._every = {name: cfg.every_n_steps(getattr(cfg, f"{name}_rate_hz"))
+                       for name in ("joint_state", "imu", "heightmap", "odom", "clock", "episode_status")}
+        self._clock_s = 0.0  # monotonic sim time across episodes (MuJoCo's time restarts at every reset)
+        self._step_index = 0
+        self._paused = cfg.start_paused
+        self._steps_requested = 0
+        self._last_command_clock: float | None = None
+        self._command_seq = 0
+        self._damping = False
+        self._reject_log = _Throttle()
+        self._last_termination = Termination.NONE
+        self._lockstep_steps = int(round(cfg.lockstep_period_s / self._dt)) if cfg.lockstep_period_s > 0 else 0
+        self._rtf = 0.0
+        self._viewer = self._video = None
+        self._open_outputs()
+
+        self._joint_msg = JointState()
+        self._joint_msg.name = list(robot.JOINT_NAMES)
+        self._running = True
+        self._thread = threading.Thread(target=self._loop, name="physics", daemon=True)
+        self._thread.start()
+        self.get_logger().info(
+            f"{self.core.kind} level {self.core.level}, dt {self._dt * 1e3:g} ms, "
+            f"{cfg.clock_mode} clock{' (paused)' if self._paused else ''}; rates (Hz): "
+            + ", ".join(f"{k} {1.0 / (n * self._dt):g}" for k, n in self._every.items()))
+
+    # -- parameters ---------------------------------------------------------------------------------------------
+    def _read_parameters(self) -> SimNodeConfig:
+        defaults = flatten(SimNodeConfig())
+        for name, value in defaults.items():
+            if not self.has_parameter(name):
+                self.declare_parameter(name, value)
+        values, unknown = {}, []
+        for name in self.list_parameters([], 0).names:
+            if name in BUILTIN_PARAMETERS or name.startswith("qos_overrides."):
+                continue
+            if name not in defaults:
+                unknown.append(name)
+                continue
+            value = self.get_parameter(name).value
+            values[name] = list(value) if isinstance(value, (array.array, list, tuple)) else value
+        if unknown:
+            raise ConfigError(f"unknown sim_node parameters {sorted(unknown)}; see config/sim.yaml for the allowed ones")
+        return from_mapping(SimNodeConfig, unflatten(values))
+
+    def _open_outputs(self) -> None:
+        cfg = self.config
+        if cfg.video_path:
+            from jumper_sim.render import RenderError, VideoRecorder
+
+            try:
+                self._video = VideoRecorder(self.core.sim.model, cfg.video_path, fps=cfg.video_fps)
+            except RenderError as exc:
+                self.get_logger().error(f"no video: {exc}")
+        if cfg.viewer:
+            if not os.environ.get("DISPLAY"):
+                self.get_logger().warning("viewer asked for but there is no DISPLAY: running headless")
+            else:
+                import mujoco.viewer
+
+                self._viewer_data = self.core.sim.get_data(0)
+                self._viewer = mujoco.viewer.launch_passive(self.core.sim.model, self._viewer_data)
+
+    # -- subscriptions and services -----------------------------------------------------------------------------
+    def _on_command(self, msg: JointCommand) -> None:
+        with self._lock:
+            try:
+                self.core.apply_command(msg.joint_names, msg.position, msg.velocity, msg.kp, msg.kd, msg.effort)
+            except CommandError as exc:
+                if self._reject_log():
+                    self.get_logger().warning(f"JointCommand rejected ({self.core.rejected_commands} so far), "
+                                              f"keeping the previous command: {exc}")
+                return
+            self._last_command_clock = self._clock_s
+            self._command_seq += 1
+            if self._damping:
+                self.get_logger().info("JointCommand stream back: leaving damping")
+            self._damping = False
+            self._command_arrived.notify_all()
+
+    def _on_reset(self, request: ResetSim.Request, response: ResetSim.Response) -> ResetSim.Response:
+        pose = request.start_pose
+        o = pose.orientation
+        start = None
+        if any(v != 0.0 for v in (o.x, o.y, o.z, o.w)):
+            height = pose.position.z if pose.position.z > 0.0 else robot.DEFAULT_BASE_HEIGHT_M
+            start = StartPose(pose.position.x, pose.position.y, height, (o.w, o.x, o.y, o.z))
+        with self._lock:
+            try:
+                summary = self.core.reset(request.terrain_type or None, int(request.level), int(request.seed), start)
+            except (ValueError, ConfigError) as exc:
+                response.success, response.message = False, f"reset refused: {exc}"
+                self.get_logger().warning(response.message)
+                return response
+            self._last_command_clock = None
+            self._damping = False
+            self._last_termination = Termination.NONE
+            if self._viewer is not None or self._video is not None:
+                self.get_logger().info("viewer/video keep the first episode's model: not updated after a reset")
+            self._publish_status()
+        response.success, response.message = True, summary
+        self.get_logger().info(summary)
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        with self._lock:
+            self._paused = bool(request.data)
+            self._steps_requested = 0
+        response.success, response.message = True, "paused" if request.data else "running"
+        return response
+
+    def _on_step(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        with self._lock:
+            if not self._paused:
+                response.success, response.message = False, "not paused: pause first (SetBool true on pause)"
+                return response
+            self._steps_requested += self.config.step_count
+        response.success = True
+        response.message = f"stepping {self.config.step_count} physics steps ({self.config.step_count * self._dt:g} s)"
+        return response
+
+    # -- physics loop -------------------------------------------------------------------------------------------
+    def _loop(self) -> None:
+        try:
+            self._run()
+        except Exception as exc:
+            if not self._running or not rclpy.ok():
+                return  # shutting down: rclpy's signal handler invalidated the context under a publish
+            # a crash of the physics thread must not pass silently
+            self.get_logger().fatal(f"physics loop stopped: {type(exc).__name__}: {exc}")
+            raise
+
+    def _run(self) -> None:
+        cfg = self.config
+        wall_start, clock_start = time.perf_counter(), self._clock_s
+        rtf_wall, rtf_clock = wall_start, self._clock_s
+        while self._running and rclpy.ok():
+            with self._lock:
+                if self._paused and self._steps_requested == 0:
+                    runnable = False
+                else:
+                    runnable = True
+                    if self._paused:
+                        self._steps_requested -= 1
+                    self._physics_step()
+            if not runnable:
+                time.sleep(0.001)
+                wall_start, clock_start = time.perf_counter(), self._clock_s  # pacing restarts after a pause
+                continue
+            now = time.perf_counter()
+            if now - rtf_wall >= 1.0:
+                self._rtf = (self._clock_s - rtf_clock) / (now - rtf_wall)
+                self.rtf_pub.publish(Float64(data=self._rtf))
+                rtf_wall, rtf_clock = now, self._clock_s
+            if cfg.clock_mode == "realtime":
+                ahead = wall_start + (self._clock_s - clock_start) / cfg.real_time_factor - time.perf_counter()
+                if ahead > 0.0:
+                    time.sleep(ahead)
+            elif self._lockstep_steps and self._step_index % self._lockstep_steps == 0:
+                self._wait_for_command()
+
+    def _wait_for_command(self) -> None:
+        """Lockstep: after each period, wait (bounded) for a command newer than the clock at the period start."""
+        with self._lock:
+            if self._last_command_clock is None:  # no controller (yet): run free
+                return
+            seq = self._command_seq
+            self._command_arrived.wait_for(lambda: self._command_seq != seq or not self._running,
+                                           timeout=self.config.lockstep_timeout_s)
+
+    def _physics_step(self) -> None:
+        cfg = self.config
+        if (not self._damping and self._last_command_clock is not None
+                and self._clock_s - self._last_command_clock > cfg.command_timeout_s):
+            self.core.set_damping()
+            self._damping = True
+            self.get_logger().warning(f"no JointCommand for {cfg.command_timeout_s:g} s: damping "
+                                      f"(kp 0, kd {cfg.sim.damping_kd:g})")
+        self.core.step()
+        self._clock_s += self._dt
+        self._step_index += 1
+        k = self._step_index
+        stamp = _stamp(self._clock_s)
+        if k % self._every["clock"] == 0:
+            self.clock_pub.publish(Clock(clock=stamp))
+        publish_joints = k % self._every["joint_state"] == 0
+        publish_imu = k % self._every["imu"] == 0
+        if publish_joints or publish_imu:
+            reading = self.core.sensors()
+            if publish_joints:
+                self._publish_joints(reading, stamp)
+            if publish_imu:
+                self._publish_imu(reading, stamp)
+        if k % self._every["odom"] == 0:
+            self._publish_odom(stamp)
+        if k % self._every["heightmap"] == 0:
+            self._publish_heightmaps(stamp)
+        # checked every 10 physics steps (contact flags accumulate in between), published at its rate and at
+        # once when the termination changes
+        status_due = k % self._every["episode_status"] == 0
+        if status_due or k % 10 == 0:
+            state = self.core.status()
+            if status_due or state.termination != self._last_termination:
+                self._publish_status(state)
+        if self._video is not None and self._video.due(self._clock_s):
+            self._video.maybe_capture(self.core.sim.model, self.core.sim.get_data(0), self._clock_s)
+        if self._viewer is not None and k % max(1, int(round(1 / (30 * self._dt)))) == 0:
+            self._sync_viewer()
+
+    def _sync_viewer(self) -> None:
+        if not self._viewer.is_running():
+            self._viewer = None
+            return
+        data = self.core.sim.get_data(0)
+        self._viewer_data.qpos[:] = data.qpos
+        self._viewer_data.qvel[:] = data.qvel
+        import mujoco
+
+        mujoco.mj_forward(self.core.sim.model, self._viewer_data)
+        self._viewer.sync()
+
+    # -- publications -------------------------------------------------------------------------------------------
+    def _publish_joints(self, reading, stamp: Time) -> None:
+        msg = self._joint_msg
+        msg.header.stamp = stamp
+        msg.position = reading.joint_pos.tolist()
+        msg.velocity = reading.joint_vel.tolist()
+        msg.effort = reading.joint_torque.tolist()
+        self.joint_pub.publish(msg)
+
+    def _publish_imu(self, reading, stamp: Time) -> None:
+        msg = Imu()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.config.imu_frame
+        o = msg.orientation
+        o.x, o.y, o.z, o.w = _xyzw(reading.imu_quat_wxyz)
+        g, a = msg.angular_velocity, msg.linear_acceleration
+        g.x, g.y, g.z = (float(v) for v in reading.imu_gyro_b)
+        a.x, a.y, a.z = (float(v) for v in reading.imu_accel_b)
+        s2r = self.config.sim.sim2real
+        if s2r.enabled:
+            for covariance, sigma in ((msg.orientation_covariance, s2r.quat_noise_rad),
+                                      (msg.angular_velocity_covariance, s2r.gyro_noise_rad_s),
+                                      (msg.linear_acceleration_covariance, s2r.accel_noise_m_s2)):
+                covariance[0] = covariance[4] = covariance[8] = sigma * sigma
+        self.imu_pub.publish(msg)
+
+    def _publish_odom(self, stamp: Time) -> None:
+        base = self.core.base_state()
+        msg = Odometry()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self.config.world_frame
+        msg.child_frame_id = self.config.base_frame
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in base["pos_w"])
+        o.x, o.y, o.z, o.w = _xyzw(base["quat_wxyz"])
+        v, w = msg.twist.twist.linear, msg.twist.twist.angular
+        v.x, v.y, v.z = (float(x) for x in base["lin_vel_b"])  # nav_msgs: twist in child_frame_id
+        w.x, w.y, w.z = (float(x) for x in base["ang_vel_b"])
+        self.odom_pub.publish(msg)
+
+    def _publish_heightmaps(self, stamp: Time) -> None:
+        specs = self._heightmap_config
+        body, foot = self.core.heightmaps(specs.body, specs.foot)
+        base = self.core.base_state()
+        yaw = float(rotations.heading_yaw(base["quat_wxyz"]))
+        foot_xy = self.core.sim.foot_pos_w[0, robot.leg_index(self.config.sim.termination.stance_leg), :2]
+        delta = foot_xy - base["pos_w"][:2]
+        # the foot grid's centre in the yaw-aligned base frame: R(-yaw) (foot - base)
+        foot_local = (np.cos(yaw) * delta[0] + np.sin(yaw) * delta[1], -np.sin(yaw) * delta[0] + np.cos(yaw) * delta[1])
+        for publisher, region, spec, values, centre in (
+                (self.height_body_pub, HeightMap.REGION_BODY, specs.body, body, (0.0, 0.0)),
+                (self.height_foot_pub, HeightMap.REGION_FOOT, specs.foot, foot, foot_local)):
+            msg = HeightMap()
+            msg.header.stamp = stamp
+            msg.header.frame_id = self.config.heightmap_frame
+            msg.region = region
+            msg.rows, msg.cols, msg.resolution = spec.rows, spec.cols, float(spec.resolution_m)
+            msg.origin.position.x = float(centre[0] + spec.offset_x_m)
+            msg.origin.position.y = float(centre[1] + spec.offset_y_m)
+            msg.origin.orientation.w = 1.0
+            msg.heights = values.astype(np.float32).tolist()
+            publisher.publish(msg)
+
+    def _publish_status(self, state=None) -> None:
+        state = self.core.status() if state is None else state
+        msg = EpisodeStatus()
+        msg.header.stamp = _stamp(self._clock_s)
+        msg.header.frame_id = self.config.world_frame
+        msg.terrain_type = self.core.kind
+        msg.level = self.core.level
+        msg.seed = self.core.seed
+        msg.sim_time = state.sim_time_s
+        msg.distance_to_goal = state.distance_to_goal_m
+        msg.termination = int(state.termination)
+        msg.episode_index = self.core.episode_index
+        self.status_pub.publish(msg)
+        if state.termination != self._last_termination and state.done:
+            self.get_logger().info(f"episode {self.core.episode_index} ended: {state.termination.name} "
+                                   f"({state.reason})")
+        self._last_termination = state.termination
+
+    def shutdown(self) -> None:
+        self._running = False
+        with self._lock:
+            self._command_arrived.notify_all()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        if self._video is not None:
+            path = self._video.close()
+            if path is not None:
+                self.get_logger().info(f"video written to {path}")
+        if self._viewer is not None:
+            self._viewer.close()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    try:
+        node = SimNode()
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        # bad YAML / parameters / terrain: one clear line, a non-zero exit, no traceback
+        print(f"sim_node: configuration error: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
