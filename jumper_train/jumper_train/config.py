@@ -58,7 +58,6 @@ class CommandConfig:
     ang_vel_z_radps: tuple[float, float] = (0.0, 0.0)
     resample_s: float = 10.0
     goal_speed_mps: float = 0.5          # v_cmd of the goal reward; also the speed of the guide's velocity command
-    goal_radius_m: float = 0.3
     heading_gain: float = 1.0            # guide's yaw-rate command = gain * yaw error to the goal (goal mode)
 
     def __post_init__(self):

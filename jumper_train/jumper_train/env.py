@@ -20,6 +20,7 @@ from jumper_policy.observations import TERMS as OBS_TERMS
 from jumper_policy.observations import ObservationBuilder, ObservationInputs, TermContext, action_to_joint_targets
 from jumper_sim import robot, rotations
 from jumper_sim.config import PhysicsConfig, from_mapping
+from jumper_sim.heightmap import sample_grid_relative
 
 from .backend import make_backend
 from .config import EnvConfig, GridConfig
@@ -32,19 +33,8 @@ N_PRIVILEGED = 3 + 1 + 4 + 4  # base_lin_vel_b, base height, foot contacts, foot
 
 
 def heading_yaw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """atan2 of the ground projection of body_x + body_z (see the module docstring)."""
-    x_w = rotations.quat_rotate(quat_wxyz, np.broadcast_to([1.0, 0.0, 0.0], quat_wxyz.shape[:-1] + (3,)))
-    z_w = rotations.quat_rotate(quat_wxyz, np.broadcast_to([0.0, 0.0, 1.0], quat_wxyz.shape[:-1] + (3,)))
-    h = x_w + z_w
-    return np.arctan2(h[..., 1], h[..., 0])
-
-
-def grid_points_local(grid: GridSpec) -> np.ndarray:
-    """(P, 2) heading-frame xy of a grid's points: row-major, x along rows (forward), y along cols."""
-    xs = (np.arange(grid.rows) - 0.5 * (grid.rows - 1)) * grid.resolution_m + grid.offset_x_m
-    ys = (np.arange(grid.cols) - 0.5 * (grid.cols - 1)) * grid.resolution_m + grid.offset_y_m
-    gx, gy = np.meshgrid(xs, ys, indexing="ij")
-    return np.stack((gx.ravel(), gy.ravel()), axis=1)
+    """The heading shared with sim_node and the controller (see the module docstring)."""
+    return rotations.heading_yaw(quat_wxyz)
 
 
 def _grid(cfg: GridConfig | None) -> GridSpec | None:
@@ -64,7 +54,7 @@ class StepResult:
 
 
 class JumperEnv:
-    def __init__(self, cfg: EnvConfig, stage: int, seed: int, extra_grids: tuple[GridSpec | None, ...] = ()):
+    def __init__(self, cfg: EnvConfig, stage: int, seed: int):
         self.cfg = cfg
         self.stage = stage
         self.n = cfg.n_envs
@@ -98,8 +88,6 @@ class JumperEnv:
                                                  self.grid_body, self.grid_foot)
         self.obs_dim = self.builder.obs_dim
         self.critic_obs_dim = self.critic_builder.obs_dim + (N_PRIVILEGED if cfg.privileged_critic else 0)
-        self._grid_local = {g: grid_points_local(g) for g in (self.grid_body, self.grid_foot) + tuple(extra_grids)
-                            if g is not None}
 
         self.rewards = RewardManager(cfg.rewards)
         self.terminations = TerminationManager(cfg.terminations)
@@ -118,6 +106,7 @@ class JumperEnv:
         self.command_timer = np.zeros(self.n)
         self.origin_w = np.zeros((self.n, 3))
         self.goal_w = np.zeros((self.n, 2))
+        self.goal_half = np.zeros((self.n, 2))
         self.goal_start_dist = np.ones(self.n)
         self.episode_sums = {name: np.zeros(self.n) for name in self.rewards.names}
         self.episode_return = np.zeros(self.n)
@@ -175,10 +164,10 @@ class JumperEnv:
         if self.playground is not None:
             level = np.round(self.curriculum.level[ids]).astype(np.int64)
             xy = self.playground.origins_for(level, self.kind_ids[ids])
-            goal_xy, _ = self.playground.goals_for(level, self.kind_ids[ids])
+            goal_xy, goal_half = self.playground.goals_for(level, self.kind_ids[ids])
         else:
             xy = np.zeros((k, 2))
-            goal_xy = np.zeros((k, 2))
+            goal_xy, goal_half = np.zeros((k, 2)), np.zeros((k, 2))
         xy = xy + self.rng.uniform(-init.xy_noise_m, init.xy_noise_m, size=(k, 2))
         ground = self.terrain_height(xy)
         self.origin_w[ids] = np.column_stack((xy, ground))
@@ -199,6 +188,7 @@ class JumperEnv:
         self.last_last_action[ids] = 0.0
         self.prev_joint_vel[ids] = 0.0
         self.goal_w[ids] = goal_xy
+        self.goal_half[ids] = goal_half
         self.goal_start_dist[ids] = np.maximum(np.linalg.norm(goal_xy - xy, axis=1), 1e-6)
         self._resample_commands(ids)
         for v in self.episode_sums.values():
@@ -238,12 +228,11 @@ class JumperEnv:
         return np.column_stack((c.goal_speed_mps * direction, wz))
 
     def heightmap(self, grid: GridSpec, anchor_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-        """(N, P) terrain height minus base height at the grid points around anchor_xy, heading-aligned."""
-        local = self._grid_local[grid]
-        c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-        wx = anchor_xy[:, :1] + c * local[None, :, 0] - s * local[None, :, 1]
-        wy = anchor_xy[:, 1:2] + s * local[None, :, 0] + c * local[None, :, 1]
-        return self.terrain_height(np.stack((wx, wy), axis=-1)) - self.backend.base_pos_w[:, 2:3]
+        """(N, P) terrain height minus base height around anchor_xy (jumper_sim.heightmap, what sim_node sends)."""
+        base_z = self.backend.base_pos_w[:, 2]
+        if self.height_field is None:
+            return np.broadcast_to(-base_z[:, None], (self.n, grid.n_points)).astype(np.float32)
+        return sample_grid_relative(self.height_field, anchor_xy, yaw, base_z, grid)
 
     def observation_inputs(self, grid_body: GridSpec | None = None, grid_foot: GridSpec | None = None
                            ) -> ObservationInputs:
@@ -303,7 +292,7 @@ class JumperEnv:
             last_action=self.last_action, last_last_action=self.last_last_action, foot_pos_w=b.foot_pos_w,
             foot_height_m=foot_h, foot_contact=b.foot_contact, contact_groups=robot.CONTACT_GROUP_NAMES,
             forbidden_contact=b.forbidden_contact, foot_force_w=b.foot_force_w, stance_foot=self.stance_foot,
-            command=self.command, goal_w=self.goal_w,
+            command=self.command, goal_w=self.goal_w, goal_half_extents=self.goal_half,
             goal_speed=np.full(self.n, self.cfg.commands.goal_speed_mps), origin_w=self.origin_w,
             terminated=np.zeros(self.n, dtype=bool), succeeded=np.zeros(self.n, dtype=bool),
             edge_height_m=self._edge_heights(b.foot_pos_w))
@@ -404,7 +393,7 @@ class JumperEnv:
 
     # ------------------------------------------------------------------------------------------ checkpoints
     _BUFFERS = ("episode_step", "initial_episode_step", "action", "last_action", "last_last_action",
-                "prev_joint_vel", "command", "command_timer", "origin_w", "goal_w", "goal_start_dist",
+                "prev_joint_vel", "command", "command_timer", "origin_w", "goal_w", "goal_half", "goal_start_dist",
                 "episode_return", "kind_ids")
 
     def state_dict(self) -> dict[str, Any]:

@@ -48,16 +48,9 @@ class Runner:
                              "--guide <previous stage's policy.onnx or checkpoint.pt> (or --baseline scratch)")
         if cfg.baseline in ("pretrained", "dense-pretrained") and guide is None:
             raise ValueError(f"--baseline {cfg.baseline} initialises the learner from --guide; none given")
-        guide_grids: tuple = ()
         self.guide = None
         self.guide_path = guide
-        if uses_guide:
-            from jumper_policy.contract import read_from_onnx
-
-            g_contract = read_from_onnx(guide) if str(guide).endswith(".onnx") else None
-            if g_contract is not None:
-                guide_grids = (g_contract.height_grid_body, g_contract.height_grid_foot)
-        self.env = JumperEnv(env_cfg, cfg.stage, cfg.seed, extra_grids=guide_grids)
+        self.env = JumperEnv(env_cfg, cfg.stage, cfg.seed)
         if uses_guide:
             self.guide = GuidePolicy(guide, self.env.contract)
             self._guide_grids = (self.guide.contract.height_grid_body, self.guide.contract.height_grid_foot)

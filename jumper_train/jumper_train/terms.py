@@ -51,7 +51,8 @@ class EnvState:
     foot_force_w: np.ndarray        # (N, 4, 3) ground force on each foot, world frame
     stance_foot: int                # index into LEGS
     command: np.ndarray             # (N, 3) vx, vy (heading frame, m/s), wz (rad/s)
-    goal_w: np.ndarray              # (N, 2) world xy of the goal
+    goal_w: np.ndarray              # (N, 2) world xy of the goal centre
+    goal_half_extents: np.ndarray   # (N, 2) half size of the goal region (a strip across the tile's far end)
     goal_speed: np.ndarray          # (N,) desired speed towards the goal, m/s
     origin_w: np.ndarray            # (N, 3) tile origin (where the episode started)
     terminated: np.ndarray          # (N,) bool: failure termination this step
@@ -413,5 +414,7 @@ def base_too_low(s: EnvState, min_height_m: float = 0.1, grace_steps: int = 0):
 
 
 @termination("goal_reached", kind="success")
-def goal_reached(s: EnvState, radius_m: float = 0.3):
-    return np.linalg.norm(s.goal_w - s.base_pos_w[:, :2], axis=1) < radius_m
+def goal_reached(s: EnvState):
+    """The base is inside the goal region at the terrain bound (paper: "reach terrain bound")."""
+    d = np.abs(s.base_pos_w[:, :2] - s.goal_w)
+    return np.all(d <= s.goal_half_extents, axis=1)

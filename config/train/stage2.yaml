@@ -1,0 +1,72 @@
+# Stage 2, observation transform: the learner adds heightmaps around the body and the stance foot and tracks
+# velocities over T3 rough ground and T4 slopes/stairs; the guide (stage 1, proprioceptive) keeps its own spec.
+stage: 2
+iterations: 3000
+seed: 1
+checkpoint_every_s: 300
+env:
+  n_envs: 512
+  n_threads: 2
+  episode_length_s: 20.0
+  physics: {timestep_s: 0.004, decimation: 5, kp: 35.0, kd: 0.5}
+  stance_leg: FL
+  action_scale: 0.3
+  action_clip: 10.0
+  privileged_critic: true
+  envelope: {max_roll_rad: 1.0, min_pitch_rad: -0.5, max_pitch_rad: 2.4, min_base_height_m: 0.08, max_base_height_m: 1.2}
+  observation:
+    - {name: base_ang_vel, scale: 0.25}
+    - {name: projected_gravity}
+    - {name: velocity_command}
+    - {name: joint_pos_rel}
+    - {name: joint_vel, scale: 0.05}
+    - {name: last_action}
+    - {name: height_body, clip: 1.0}
+    - {name: height_foot, clip: 1.0}
+  # smaller than IsaacLab's 17 x 11 scan: 2 CPU cores sample them every step
+  height_grid_body: {rows: 11, cols: 7, resolution_m: 0.1}
+  height_grid_foot: {rows: 5, cols: 5, resolution_m: 0.05}
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0}
+  curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
+  # tracks run along +x: command forward progress, start facing it
+  commands: {type: velocity, zero_fraction: 0.0, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],
+             ang_vel_z_radps: [-0.2, 0.2], resample_s: 20.0}
+  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: false}
+  rewards:
+    - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.5}}
+    - {name: track_ang_vel_exp, weight: 0.5, params: {std: 0.5}}
+    - {name: termination, weight: -200.0}
+    # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
+    - {name: lin_vel_z_l2, weight: -0.5}
+    - {name: ang_vel_xy_l2, weight: -0.05}
+    - {name: orientation_l2, weight: -1.0, params: {gravity_target: [1.0, 0.0, 0.0]}}
+    # smoothness and contact (Table I)
+    - {name: joint_torques_l2, weight: -1.0e-5}
+    - {name: action_rate_l2, weight: -0.01}
+    - {name: action_smoothness_l2, weight: -0.01}
+    - {name: joint_power_l1, weight: -2.0e-5}
+    - {name: joint_acc_l2, weight: -2.5e-7}
+    - {name: joint_deviation_l2, weight: -0.01}
+    - {name: collision_count, weight: -10.0}
+    # "penalties for ground contacts involving more than one foot" (Sec. III-B): also during the grace period
+    - {name: non_stance_contact_count, weight: -1.0}
+    - {name: stumble, weight: -1.0}
+    - {name: feet_edge, weight: -1.0}
+  terminations:
+    - {name: bad_orientation, params: {min_up_z: -0.25}}
+    - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
+    # Monopedal rule: any foot but FL ends the episode, after a 50-step (1 s) grace period. Episodes start
+    # standing on four feet, and the paper's guide window (n0 = 2 patches of 25 steps) is exactly what "covers
+    # the stand-up phase"; the same 50 steps give the learner that time once the guide has been scheduled out.
+    - {name: non_stance_foot_contact, params: {grace_steps: 50}}
+ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
+      learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0, critic_on_guide_steps: true}
+network: {actor_hidden: [512, 256, 128], critic_hidden: [512, 256, 128], activation: elu, init_noise_std: 1.0}
+jumpstart:
+  patch_len: 25          # env steps per patch (paper: 25) = steps per env per PPO iteration
+  n0_patches: 2          # paper: the guide owns the first 2 patches of every episode at first
+  # n_t = max(0, n0 - floor(it / m)). The paper's m = 300 iterations is at IsaacLab's 4096 envs. We keep the
+  # env-steps between two schedule drops equal to the paper's: m = m_paper * N_paper / N (2400 iterations at
+  # N = 512). Edit m_paper_iterations to drop faster on a short budget.
+  m_paper_iterations: 300
+  n_paper_envs: 4096
