@@ -79,6 +79,22 @@ def test_missing_python_is_named_in_one_line(tmp_path):
     assert len(lines) == 1 and "missing prerequisite" in lines[0] and "python3.11" in lines[0], result.stderr
 
 
+def test_missing_venv_module_is_named_in_one_line(tmp_path):
+    """Debian ships ensurepip in python3.11-venv: without it `import ensurepip` fails, as simulated here by a
+    shadowing module in front of the standard library."""
+    shadow = tmp_path / "shadow"
+    shadow.mkdir()
+    (shadow / "ensurepip.py").write_text("raise ModuleNotFoundError(\"No module named 'ensurepip'\")\n")
+    wrapper = tmp_path / "python3.11"
+    wrapper.write_text(f"#!/bin/sh\nPYTHONPATH='{shadow}' exec '{_base_python()}' \"$@\"\n")
+    wrapper.chmod(0o755)
+    env = {"PATH": os.environ["PATH"], "HOME": str(tmp_path), "JUMPER_PYTHON": str(wrapper)}
+    result = _bootstrap(env)
+    assert result.returncode != 0
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "missing prerequisite" in lines[0] and "venv" in lines[0], result.stderr
+
+
 def test_cmake_rewrite_replaces_both_build_machine_paths():
     fix = _load_script("fix_cmake_exports")
     text = ('INTERFACE_INCLUDE_DIRECTORIES "/opt/python/cp311-cp311/include/python3.11;'
