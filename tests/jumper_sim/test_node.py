@@ -1,0 +1,247 @@
+"""sim_node over real DDS, between processes: this test is the controller's side (a probe node of its own).
+
+One lockstep sim_node serves most checks (types, names, frames, sim-time rates, bad commands rejected while the
+sim keeps running, command timeout -> damping, pause/step, reset); bad parameters are checked on short-lived ones.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+try:
+    from jumper_msgs.msg import EpisodeStatus, HeightMap, JointCommand
+    from jumper_msgs.srv import ResetSim
+except ImportError:  # outside the ROS environment jumper_msgs is only the source folder
+    pytest.skip("jumper_msgs not built/sourced: run through scripts/with_ros.sh (make test)", allow_module_level=True)
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import Imu, JointState  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from jumper_sim import robot  # noqa: E402
+
+DT = 0.002
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+@pytest.fixture
+def launcher(repo_root, tmp_path, ros_domain_id):
+    sys.path.insert(0, str(repo_root / "scripts"))
+    from jumper_launch import Launcher
+
+    with Launcher(domain_id=ros_domain_id, log_dir=tmp_path / "logs") as launcher:
+        yield launcher
+    sys.path.remove(str(repo_root / "scripts"))
+
+
+class Probe:
+    """Subscribes to everything sim_node publishes, records it, and holds the service clients."""
+
+    def __init__(self) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("sim_probe", context=self.context)
+        self.lock = threading.Lock()
+        self.msgs: dict[str, list] = collections.defaultdict(list)
+        sensor = qos_profile_sensor_data
+        reliable = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+        for topic, kind, qos in (("/joint_states", JointState, sensor), ("/imu", Imu, sensor),
+                                 ("/heightmap/body", HeightMap, sensor), ("/heightmap/foot", HeightMap, sensor),
+                                 ("/odom", Odometry, sensor), ("/clock", Clock, reliable),
+                                 ("/episode_status", EpisodeStatus, reliable)):
+            self.node.create_subscription(kind, topic, lambda m, t=topic: self._record(t, m), qos)
+        self.cmd_pub = self.node.create_publisher(JointCommand, "/joint_command",
+                                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self.reset = self.node.create_client(ResetSim, "/sim/reset")
+        self.pause = self.node.create_client(SetBool, "/sim/pause")
+        self.step = self.node.create_client(Trigger, "/sim/step")
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _record(self, topic: str, msg) -> None:
+        with self.lock:
+            self.msgs[topic].append(msg)
+
+    def take(self, topic: str) -> list:
+        with self.lock:
+            return list(self.msgs[topic])
+
+    def clear(self) -> None:
+        with self.lock:
+            self.msgs.clear()
+
+    def clock(self) -> float:
+        clocks = self.take("/clock")
+        return _seconds(clocks[-1].clock) if clocks else -1.0
+
+    def call(self, client, request, timeout_s: float = 10.0):
+        assert client.wait_for_service(timeout_sec=timeout_s), f"service {client.srv_name} not available"
+        future = client.call_async(request)
+        deadline = time.monotonic() + timeout_s
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert future.done(), f"no answer from {client.srv_name}"
+        return future.result()
+
+    def command(self, names=robot.JOINT_NAMES, q=robot.DEFAULT_JOINT_POS, kp=30.0, kd=1.0, n=12) -> None:
+        msg = JointCommand()
+        msg.joint_names = list(names)
+        msg.position = [float(v) for v in q][:n]
+        msg.velocity = [0.0] * n
+        msg.kp = [kp] * n
+        msg.kd = [kd] * n
+        msg.effort = [0.0] * n
+        self.cmd_pub.publish(msg)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe():
+    p = Probe()
+    yield p
+    p.close()
+
+
+def _wait(predicate, timeout_s: float, what: str, launcher=None) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        if launcher is not None:
+            launcher.check_alive()
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def _check_spacing(stamps: list[float], period_s: float, what: str) -> None:
+    """Sim-time stamps of a topic come on a grid of period_s; best-effort delivery may skip some, never add."""
+    diffs = np.diff(np.array(stamps))
+    assert diffs.size >= 5, f"too few {what} messages: {len(stamps)}"
+    steps = diffs / period_s
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-6, err_msg=f"{what} stamps off the {period_s} s grid")
+    assert np.min(np.round(steps)) == 1, f"{what}: no two consecutive messages {period_s} s apart"
+
+
+def test_sim_node_topics_rates_commands_and_services(launcher, probe, repo_root):
+    proc = launcher.start("jumper_sim", "sim_node", params_file=repo_root / "config" / "sim.yaml",
+                          params={"clock_mode": "lockstep"})
+    _wait(lambda: probe.take("/joint_states") and probe.take("/heightmap/foot") and probe.take("/odom")
+          and probe.take("/episode_status"), 20.0, "sim_node's topics", launcher)
+
+    # types as the graph reports them
+    types = dict(probe.node.get_topic_names_and_types())
+    expected = {"/joint_states": "sensor_msgs/msg/JointState", "/imu": "sensor_msgs/msg/Imu",
+                "/heightmap/body": "jumper_msgs/msg/HeightMap", "/heightmap/foot": "jumper_msgs/msg/HeightMap",
+                "/odom": "nav_msgs/msg/Odometry", "/clock": "rosgraph_msgs/msg/Clock",
+                "/episode_status": "jumper_msgs/msg/EpisodeStatus", "/joint_command": "jumper_msgs/msg/JointCommand"}
+    for topic, kind in expected.items():
+        assert types.get(topic) == [kind], f"{topic}: {types.get(topic)}"
+
+    # names, frames and sizes
+    joint_state = probe.take("/joint_states")[-1]
+    assert tuple(joint_state.name) == robot.JOINT_NAMES
+    assert len(joint_state.position) == len(joint_state.velocity) == len(joint_state.effort) == 12
+    imu = probe.take("/imu")[-1]
+    assert imu.header.frame_id == "imu"
+    assert math.isclose(sum(v * v for v in (imu.orientation.x, imu.orientation.y, imu.orientation.z,
+                                            imu.orientation.w)), 1.0, rel_tol=1e-6)
+    odom = probe.take("/odom")[-1]
+    assert odom.header.frame_id == "world" and odom.child_frame_id == "base"
+    body, foot = probe.take("/heightmap/body")[-1], probe.take("/heightmap/foot")[-1]
+    assert body.header.frame_id == foot.header.frame_id == "base_yaw"
+    assert body.region == HeightMap.REGION_BODY and foot.region == HeightMap.REGION_FOOT
+    assert len(body.heights) == body.rows * body.cols and len(foot.heights) == foot.rows * foot.cols
+    # on the plane every sample is the ground (0) minus the base height
+    np.testing.assert_allclose(body.heights, -odom.pose.pose.position.z, atol=0.03)
+    status = probe.take("/episode_status")[-1]
+    assert status.terrain_type == "plane" and status.termination == EpisodeStatus.TERMINATION_NONE
+
+    # rates in sim time: joint states and IMU every physics step, odometry and heightmaps every 10
+    probe.clear()
+    _wait(lambda: len(probe.take("/odom")) > 20, 20.0, "odometry", launcher)
+    _check_spacing([_seconds(m.header.stamp) for m in probe.take("/joint_states")], DT, "JointState")
+    _check_spacing([_seconds(m.header.stamp) for m in probe.take("/imu")], DT, "Imu")
+    _check_spacing([_seconds(m.header.stamp) for m in probe.take("/odom")], 10 * DT, "Odometry")
+    _check_spacing([_seconds(m.header.stamp) for m in probe.take("/heightmap/body")], 10 * DT, "HeightMap")
+    clocks = [_seconds(m.clock) for m in probe.take("/clock")]
+    assert np.all(np.diff(clocks) > 0), "/clock must be monotonic"
+
+    # bad commands: rejected, counted, logged with a throttle (1st, 2nd, 4th, ...), the sim keeps running
+    bad = [dict(names=list(robot.JOINT_NAMES[:-1]) + ["FR_toe_joint"]),
+           dict(q=[math.nan] + list(robot.DEFAULT_JOINT_POS[1:])), dict(kp=-1.0), dict(n=11)]
+    for command in bad:
+        probe.command(**command)
+        time.sleep(0.1)  # the subscription keeps the last command only
+    _wait(lambda: "(4 so far)" in proc.tail(200), 10.0, "the 4th rejection warning", launcher)
+    before = probe.clock()
+    _wait(lambda: probe.clock() > before + 0.5, 10.0, "the clock to keep advancing", launcher)
+    log = proc.tail(200)
+    assert "unknown joint names ['FR_toe_joint']" in log and "position contains NaN or Inf" in log
+    assert "position has 11 entries for 12 joint names" in log and "kp has negative gains" not in log
+
+    # a good command is applied; then silence: damping after command_timeout_s of sim time
+    probe.command(kp=30.0, kd=1.0)
+    _wait(lambda: "damping" in proc.tail(200), 10.0, "damping after the command timeout", launcher)
+
+    # pause and step
+    assert probe.call(probe.pause, SetBool.Request(data=True)).success
+    time.sleep(0.3)
+    paused_at = probe.clock()
+    time.sleep(0.5)
+    assert probe.clock() == paused_at, "clock moved while paused"
+    reply = probe.call(probe.step, Trigger.Request())
+    assert reply.success, reply.message
+    _wait(lambda: probe.clock() >= paused_at + 10 * DT - 1e-9, 10.0, "the step", launcher)
+    time.sleep(0.3)
+    assert probe.clock() == pytest.approx(paused_at + 10 * DT, abs=1e-9)
+    assert probe.call(probe.pause, SetBool.Request(data=False)).success
+
+    # reset onto a terrain; a bad one is refused and the node stays up
+    reply = probe.call(probe.reset, ResetSim.Request(terrain_type="T1_balancing", level=2, seed=5))
+    assert reply.success, reply.message
+    _wait(lambda: any(s.terrain_type == "T1_balancing" and s.level == 2 and s.seed == 5
+                      for s in probe.take("/episode_status")), 10.0, "the new episode's status", launcher)
+    assert math.isfinite(probe.take("/episode_status")[-1].distance_to_goal)
+    reply = probe.call(probe.reset, ResetSim.Request(terrain_type="T9_lava"))
+    assert not reply.success and "unknown terrain kind 'T9_lava'" in reply.message
+    before = probe.clock()
+    _wait(lambda: probe.clock() > before + 0.1, 10.0, "the clock after a refused reset", launcher)
+    launcher.check_alive()
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"clock_mode": "fast"}, "clock_mode: 'fast' is not allowed; allowed: realtime, lockstep"),
+    ({"sim.physics.kpp": 1.0}, "unknown sim_node parameters ['sim.physics.kpp']"),
+    ({"terrain": "T9_lava"}, "unknown terrain kind 'T9_lava'"),
+])
+def test_bad_parameters_stop_the_node_with_one_clear_line(launcher, params, message):
+    proc = launcher.start("jumper_sim", "sim_node", params=params)
+    try:
+        code = proc.popen.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"sim_node kept running with {params}")
+    log = proc.tail(50)
+    assert code == 2, log
+    lines = [line for line in log.splitlines() if "configuration error" in line]
+    assert len(lines) == 1 and message in lines[0], log
+    assert "Traceback" not in log
