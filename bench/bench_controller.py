@@ -217,7 +217,7 @@ def bench_tick(policy_path: pathlib.Path, n_ticks: int) -> list[tuple[str, str, 
     for name, xs in (("tick: obs + inference + limits + publish", tick), ("  observation build", obs_t),
                      ("  onnxruntime inference (1 thread)", inf_t), ("  JointCommand publish", pub_t)):
         us = np.asarray(xs) * 1e6
-        rows.append((name, f"{np.median(us):.1f} us", f"{pct(us, 99):.1f} us", f"{len(us)} ticks"))
+        rows.append((name, f"{np.median(us):.1f} us", f"{pct(us, 99):.1f} us", f"min {us.min():.1f} us, {len(us)} ticks"))
     return rows
 
 
@@ -234,12 +234,13 @@ def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> 
     node = rclpy.create_node("bench_robot")
     received: list[tuple[float, float]] = []  # (receipt s, command stamp s)
     status: list[int] = []
+    trips: list[str] = []
     node.create_subscription(
         JointCommand, "/joint_command",
         lambda m: received.append((node.get_clock().now().nanoseconds * 1e-9,
                                    m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)),
         QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-    node.create_subscription(ControllerStatus, "/controller_status", lambda m: status.append(m.mode), 10)
+    node.create_subscription(ControllerStatus, "/controller_status", lambda m: (status.append(m.mode), trips.append(m.last_trip_reason)), 10)
     executor = rclpy.executors.SingleThreadedExecutor()
     executor.add_node(node)
     spin = threading.Thread(target=executor.spin, daemon=True)
@@ -263,7 +264,7 @@ def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> 
     node.destroy_node()
     rclpy.try_shutdown()
     if not ok:
-        raise RuntimeError("controller left POLICY during the measurement")
+        raise RuntimeError(f"controller left POLICY during the measurement: {trips[-1]}")
     rx = np.array([w[0] for w in window])
     stamp = np.array([w[1] for w in window])
     sensor = np.asarray(feed.stamps)

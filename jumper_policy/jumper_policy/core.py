@@ -20,7 +20,7 @@ from jumper_policy.config import ControllerConfig
 from jumper_policy.contract import PolicyContract
 from jumper_policy.inputs import InputRejected, JointStateMapper, finite_vector, heightmap_values, imu_quaternion_wxyz
 from jumper_policy.modes import Mode, ModeMachine, Transition
-from jumper_policy.observations import ActionMap, ObservationBuilder, ObservationInputs, projected_gravity
+from jumper_policy.observations import ActionMap, ObservationBuilder, ObservationInputs, projected_gravity_one
 from jumper_policy.onnx_runner import OnnxPolicy, PolicyLoadError
 from jumper_policy.supervisor import JointLimits, Supervisor, Trip
 
@@ -309,17 +309,20 @@ class ControllerCore:
             goal = goal_in_yaw_frame(lt.goal_xy_w, lt.base_pos_w[:2], lt.base_quat_odom)
         elif lt.base_pos_w is not None:
             goal = np.zeros(3)  # no goal given yet: "you are there", so a goal policy holds still
-        return ObservationInputs.single(
-            base_ang_vel_b=lt.ang_vel_b,
-            base_quat_wxyz=lt.quat_wxyz,
-            base_lin_vel_b=lt.lin_vel_b,
-            joint_pos=lt.joint_pos,
-            joint_vel=lt.joint_vel,
-            last_action=self.last_action,
-            velocity_command=lt.velocity_command,
-            goal_b=goal,
-            height_body=lt.height_body,
-            height_foot=lt.height_foot,
+        def row(a):  # (n,) -> (1, n) view: the controller is the N = 1 case of the trainer's batch
+            return None if a is None else a[None]
+
+        return ObservationInputs(
+            base_ang_vel_b=row(lt.ang_vel_b),
+            base_quat_wxyz=row(lt.quat_wxyz),
+            base_lin_vel_b=row(lt.lin_vel_b),
+            joint_pos=row(lt.joint_pos),
+            joint_vel=row(lt.joint_vel),
+            last_action=row(self.last_action),
+            velocity_command=row(lt.velocity_command),
+            goal_b=row(goal),
+            height_body=row(lt.height_body),
+            height_foot=row(lt.height_foot),
         )
 
     def _policy_command(self, now_s: float, result: TickResult) -> Command:
@@ -332,7 +335,7 @@ class ControllerCore:
         trip = self.supervisor.check_finite("action", action)
         if trip:
             return self._trip(trip, now_s, result)
-        trip = self.supervisor.check_envelope(c.envelope, projected_gravity(self.latest.quat_wxyz), self._base_height())
+        trip = self.supervisor.check_envelope(c.envelope, projected_gravity_one(self.latest.quat_wxyz), self._base_height())
         if trip:
             return self._trip(trip, now_s, result)
         if np.abs(action).max() > c.action_clip:

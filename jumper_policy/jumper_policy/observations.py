@@ -122,6 +122,12 @@ def projected_gravity(quat_wxyz: np.ndarray) -> np.ndarray:
     return g
 
 
+def projected_gravity_one(quat_wxyz) -> tuple[float, float, float]:
+    """projected_gravity for one quaternion in plain floats (the per-tick safety check; no array overhead)."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return 2.0 * (w * y - x * z), -2.0 * (y * z + w * x), 2.0 * (x * x + y * y) - 1.0
+
+
 @register_term("projected_gravity", "base_quat_wxyz", lambda ctx: 3, input_width=4)
 def _projected_gravity(q: np.ndarray, ctx: TermContext, params: Mapping[str, float]) -> np.ndarray:
     return projected_gravity(q)

@@ -61,7 +61,7 @@ class JointLimits:
 
 def roll_pitch_from_gravity(gravity_b: np.ndarray) -> tuple[float, float]:
     """roll = asin(|g.y|), pitch = atan2(g.x, -g.z): see SafetyEnvelope."""
-    gx, gy, gz = (float(v) for v in np.asarray(gravity_b).reshape(3))
+    gx, gy, gz = (float(v) for v in gravity_b)
     norm = max(math.sqrt(gx * gx + gy * gy + gz * gz), 1e-12)
     return math.asin(min(1.0, abs(gy) / norm)), math.atan2(gx, -gz)
 
@@ -161,13 +161,13 @@ class Supervisor:
         target becomes q* = q + (clip(tau) + kd dq) / kp, the target the motor could actually follow.
         """
         lim = self.limits
-        target = np.clip(q_target, lim.lower_rad, lim.upper_rad)
+        target = np.minimum(np.maximum(q_target, lim.lower_rad), lim.upper_rad)
         n_pos = int(np.count_nonzero(target != q_target))
         tau = kp * (target - q) - kd * dq
         over = (np.abs(tau) > lim.torque_nm) & (kp > 0.0)
         n_tau = int(np.count_nonzero(over))
         if n_tau:
-            tau_ok = np.clip(tau, -lim.torque_nm, lim.torque_nm)
+            tau_ok = np.minimum(np.maximum(tau, -lim.torque_nm), lim.torque_nm)
             target = np.where(over, q + (tau_ok + kd * dq) / np.where(kp > 0.0, kp, 1.0), target)
         self.position_clamp_count += n_pos
         self.torque_clamp_count += n_tau

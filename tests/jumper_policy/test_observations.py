@@ -156,3 +156,11 @@ def test_direct_path_equals_per_term_path_bit_for_bit(contract):
     assert np.array_equal(direct, per_term)
     hist = builder.make_history(7)
     assert np.array_equal(builder.build(inp, hist), direct)  # history 1 everywhere: history changes nothing
+
+
+def test_projected_gravity_one_equals_batched():
+    from jumper_policy.observations import projected_gravity_one
+
+    q = np.random.default_rng(5).normal(size=(10, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    assert np.allclose([projected_gravity_one(x) for x in q], projected_gravity(q), atol=1e-15)
