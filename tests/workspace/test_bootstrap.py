@@ -126,6 +126,17 @@ def test_lock_pins_every_line():
     assert pins["torch"].startswith("2.13.0"), f"torch pinned to {pins['torch']}, not the CPU build 2.13.0"
 
 
+def test_lock_holds_the_build_wheels_of_fix_1():
+    """The metapackages do not pull in what building an interface package needs; the lock must name them."""
+    freeze = _load_script("freeze_lock")
+    pins = freeze.read_lock(REPO / "requirements" / "lock.txt")
+    build_wheels = ["ament-cmake", "ament-package", "ament-cmake-include-directories", "ament-cmake-ros",
+                    "ament-cmake-gmock", "ament-cmake-gtest", "ament-cmake-pytest", "rosidl-default-generators",
+                    "rosidl-core-generators", "python-cmake-module"]
+    missing = [f"ros-jazzy-{name}" for name in build_wheels if f"ros-jazzy-{name}" not in pins]
+    assert not missing, f"requirements/lock.txt lacks the build wheels {missing}"
+
+
 def test_pure_cores_import_in_a_plain_venv():
     # cwd="/" below: from the repository root, python -c would find the packages through the cwd instead.
     """Without sourcing ROS, jumper_dev.pth makes the packages importable, and importing them pulls no rclpy."""
