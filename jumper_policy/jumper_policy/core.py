@@ -345,6 +345,11 @@ class ControllerCore:
 
     def tick(self, now_s: float) -> TickResult:
         start = time.perf_counter()
+        if now_s < self._last_now:
+            # the clock jumped back (a simulator restarting /clock): keep every input's age, or data received
+            # "in the future" would never count as stale
+            shift = now_s - self._last_now
+            self.latest.rx_s = {k: t + shift for k, t in self.latest.rx_s.items()}
         self._last_now = now_s
         result = TickResult(command=None, mode=self.modes.mode, compute_s=0.0)  # type: ignore[arg-type]
         if self.supervisor.estop_latched and self.modes.mode != Mode.DAMPING:

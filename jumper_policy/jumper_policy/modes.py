@@ -72,7 +72,7 @@ class ModeMachine:
     ) -> Transition:
         """Ask for `target`. STAND needs a fresh measured pose; POLICY needs a finished stand and no policy problems."""
         current = self.mode
-        if target == current and current != Mode.DAMPING:
+        if target == current:
             return Transition(True, f"already in {current.label}")
         if current == Mode.DAMPING:
             return Transition(False, f"damping is latched ({self.damping_reason}); reset first")

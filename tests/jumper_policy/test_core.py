@@ -257,3 +257,18 @@ def test_find_default_policy(tmp_path):
     (tmp_path / "stage3").mkdir()
     (tmp_path / "stage3" / "policy.onnx").write_bytes(b"x")
     assert find_default_policy([tmp_path / "none", tmp_path]).parent.name == "stage3"
+
+
+def test_clock_jumping_back_keeps_input_ages(setup):
+    core, robot = setup
+    run(core, robot, 100.0, 12)
+    assert core.modes.mode == Mode.POLICY
+    core.tick(100.3)  # last inputs at 100.22: 80 ms old -> stale trip either way, here it must still be seen
+    assert core.modes.mode == Mode.DAMPING
+    core.request_mode("reset", 100.3)
+    run(core, robot, 100.4, 12)
+    assert core.modes.mode == Mode.POLICY
+    core.tick(1.0)  # /clock restarted near zero with no new sensor data since: inputs keep their age
+    assert core.modes.mode == Mode.POLICY
+    core.tick(1.1)  # and then go stale in sim time as they should
+    assert core.modes.mode == Mode.DAMPING and "stale" in core.modes.damping_reason

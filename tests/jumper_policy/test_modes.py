@@ -29,7 +29,7 @@ def machine_in(mode: Mode) -> ModeMachine:
 def test_every_request(start, target):
     m = machine_in(start)
     result = m.request(target, 2.0, measured_pos=LYING)
-    if start == Mode.DAMPING:
+    if start == Mode.DAMPING and target != Mode.DAMPING:
         assert not result.ok and "latched" in result.message and m.mode == Mode.DAMPING
     elif target == start or target in ALLOWED[start]:
         assert result.ok, result.message
