@@ -238,3 +238,12 @@ def test_bad_models_are_refused(launcher, robot, tmp_path, contract_factory, lin
     launcher.check_alive()
     assert "policy refused" in proc.tail(200)
     assert "not a loadable ONNX model" in bad.tail(200)
+
+
+def test_unknown_parameter_is_one_clear_startup_error(launcher, tmp_path):
+    proc = launcher.start("jumper_policy", "controller", params={"autostrat": True, "supervisor.stale_imu": 2.0})
+    proc.popen.wait(timeout=30)
+    assert proc.popen.returncode == 2
+    log = proc.tail(50)
+    assert "cannot start: unknown controller parameters ['autostrat', 'supervisor.stale_imu']" in log
+    assert "Traceback" not in log
