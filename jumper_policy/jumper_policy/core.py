@@ -25,6 +25,7 @@ from jumper_policy.onnx_runner import OnnxPolicy, PolicyLoadError
 from jumper_policy.supervisor import JointLimits, Supervisor, Trip
 
 SHIPPED_STAGE = 3
+HEIGHTMAP_REGION_IDS = {"height_body": 0, "height_foot": 1}  # jumper_msgs/HeightMap REGION_BODY, REGION_FOOT
 
 
 def find_default_policy(roots: Sequence[pathlib.Path]) -> pathlib.Path | None:
@@ -181,13 +182,20 @@ class ControllerCore:
         self.latest.rx_s["imu"] = now_s
         return None
 
-    def on_heightmap(self, region: str, rows, cols, resolution_m, origin_xy_m, heights, now_s: float) -> str | None:
+    def on_heightmap(
+        self, region: str, rows, cols, resolution_m, origin_xy_m, heights, now_s: float, region_id: int | None = None
+    ) -> str | None:
+        """region: "height_body" | "height_foot" (the topic); region_id: the message's REGION_* field, if any."""
         c = self.contract
         grid = None if c is None else (c.height_grid_body if region == "height_body" else c.height_grid_foot)
         if grid is None:
             return None  # the policy does not observe this grid: nothing to check it against, nothing to use it for
         try:
-            values = heightmap_values(int(rows), int(cols), float(resolution_m), origin_xy_m, heights, grid)
+            want = HEIGHTMAP_REGION_IDS[region]
+            if region_id is not None and int(region_id) != want:
+                raise InputRejected(f"HeightMap on the {region} topic says region {region_id}, expected {want}")
+            origin = origin_xy_m if region == "height_body" else None  # the foot grid moves with the foot
+            values = heightmap_values(int(rows), int(cols), float(resolution_m), origin, heights, grid)
         except InputRejected as exc:
             return self._reject(region, exc)
         setattr(self.latest, region, values)

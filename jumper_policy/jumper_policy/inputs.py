@@ -74,14 +74,25 @@ def finite_vector(values: Sequence[float], size: int, what: str) -> np.ndarray:
 
 
 def heightmap_values(
-    rows: int, cols: int, resolution_m: float, origin_xy_m: tuple[float, float], heights: Sequence[float], grid: GridSpec
+    rows: int,
+    cols: int,
+    resolution_m: float,
+    origin_xy_m: tuple[float, float] | None,
+    heights: Sequence[float],
+    grid: GridSpec,
 ) -> np.ndarray:
-    """The heights of a HeightMap whose geometry matches the policy's grid; anything else is rejected."""
+    """The heights of a HeightMap whose geometry matches the policy's grid; anything else is rejected.
+
+    origin_xy_m: the grid centre in the yaw-aligned base frame, checked against the grid's offset for the body grid;
+    None for the foot grid, whose centre follows the stance foot (foot position + offset) and so moves every step.
+    """
     if (rows, cols) != (grid.rows, grid.cols):
         raise InputRejected(f"heightmap is {rows}x{cols}, the policy's grid is {grid.rows}x{grid.cols}")
     if abs(resolution_m - grid.resolution_m) > 1e-4:
         raise InputRejected(f"heightmap resolution {resolution_m} m, the policy's grid has {grid.resolution_m} m")
-    if abs(origin_xy_m[0] - grid.offset_x_m) > 1e-4 or abs(origin_xy_m[1] - grid.offset_y_m) > 1e-4:
+    if origin_xy_m is not None and (
+        abs(origin_xy_m[0] - grid.offset_x_m) > 1e-4 or abs(origin_xy_m[1] - grid.offset_y_m) > 1e-4
+    ):
         raise InputRejected(
             f"heightmap centre offset {tuple(origin_xy_m)} m, the policy's grid has ({grid.offset_x_m}, {grid.offset_y_m})"
         )

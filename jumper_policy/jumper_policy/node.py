@@ -183,7 +183,9 @@ class ControllerNode(Node):
     def _on_heightmap(self, msg: HeightMap, region: str) -> None:
         p = msg.origin.position
         with self._lock:
-            reason = self.core.on_heightmap(region, msg.rows, msg.cols, msg.resolution, (p.x, p.y), msg.heights, self._now_s())
+            reason = self.core.on_heightmap(
+                region, msg.rows, msg.cols, msg.resolution, (p.x, p.y), msg.heights, self._now_s(), msg.region
+            )
         self._log_rejection(region, reason)
 
     @_guarded

@@ -226,7 +226,11 @@ def test_rejected_inputs_are_counted_not_raised(setup):
     assert "lacks joints" in core.on_joint_state(["FR_hip_joint"], [0.0], [0.0], 0.0)
     assert "norm" in core.on_imu((0.0, 0.0, 0.0, 3.0), (0, 0, 0), 0.0)
     assert "3x3" in core.on_heightmap("height_body", 3, 3, 0.1, (0.05, 0.0), [0.0] * 9, 0.0)
-    assert core.rejected == {"joint_states": 1, "imu": 1, "height_body": 1}
+    assert "region 1" in core.on_heightmap("height_body", 3, 2, 0.1, (0.05, 0.0), [0.0] * 6, 0.0, region_id=1)
+    # the foot grid's centre follows the stance foot: any origin is fine, the shape and resolution are not
+    assert core.on_heightmap("height_foot", 2, 2, 0.05, (0.21, 0.13), [0.0] * 4, 0.0, region_id=1) is None
+    assert "resolution" in core.on_heightmap("height_foot", 2, 2, 0.1, (0.21, 0.13), [0.0] * 4, 0.0)
+    assert core.rejected == {"joint_states": 1, "imu": 1, "height_body": 2, "height_foot": 1}
     assert "joint_states" not in core.latest.rx_s
 
 

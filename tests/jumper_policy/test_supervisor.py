@@ -154,5 +154,6 @@ def test_heightmap_geometry_must_match():
         heightmap_values(3, 2, 0.2, (0.05, 0.0), [-0.3] * 6, grid)
     with pytest.raises(InputRejected, match="offset"):
         heightmap_values(3, 2, 0.1, (0.0, 0.0), [-0.3] * 6, grid)
+    assert heightmap_values(3, 2, 0.1, None, [-0.3] * 6, grid).shape == (6,)  # foot grid: centre not checked
     with pytest.raises(InputRejected, match="5 values"):
         heightmap_values(3, 2, 0.1, (0.05, 0.0), [-0.3] * 5, grid)
