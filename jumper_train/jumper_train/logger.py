@@ -63,7 +63,8 @@ class TrainLogger:
         for k in term_keys:
             ax.plot(it, series(k), label=k.split("/", 1)[1])
         ax.set_title("per-term episode sums")
-        ax.legend(fontsize=6)
+        if term_keys:
+            ax.legend(fontsize=6)
         ax = axes.flat[7]
         for k in ("loss/value", "loss/surrogate", "loss/entropy"):
             ax.plot(it, series(k), label=k)

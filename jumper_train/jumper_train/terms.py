@@ -170,8 +170,10 @@ class TerminationManager:
     """OR of the configured termination terms, split into failures and successes (time-outs are the env's)."""
 
     def __init__(self, terms: tuple[TerminationConfig, ...]):
-        self.terms = [(t.name, TERMINATIONS[t.name].kind, TERMINATIONS[t.name].fn,
-                       _resolve(TERMINATIONS, "termination", t.name, t.params)) for t in terms]
+        self.terms = []
+        for t in terms:
+            params = _resolve(TERMINATIONS, "termination", t.name, t.params)  # clear error on unknown names first
+            self.terms.append((t.name, TERMINATIONS[t.name].kind, TERMINATIONS[t.name].fn, params))
         self.names = [t[0] for t in self.terms]
 
     def compute(self, s: EnvState) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:

@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+import torch
+
+from jumper_policy.contract import read_from_onnx
+
+
+def test_export_matches_torch_and_carries_the_contract(repo_root, tmp_path, small_config):
+    from jumper_train.export import export_policy, verify_parity
+    from jumper_train.runner import Runner
+
+    runner = Runner(small_config(repo_root, 0, n_envs=4, iterations=1, patch_len=5), tmp_path, progress=False)
+    runner.learn()
+    module = runner.policy.policy_module()
+    # a non-trivial normaliser so that the test would notice if it were left out of the graph
+    with torch.no_grad():
+        module.normalizer.mean.uniform_(-1, 1)
+        module.normalizer.var.uniform_(0.5, 4.0)
+    contract = runner.export_contract()
+    path = export_policy(module, contract, tmp_path / "policy.onnx")
+    err = verify_parity(path, module, contract.obs_dim, seed=7)
+    assert err <= 1e-5
+    read = read_from_onnx(path)
+    assert read.obs_dim == contract.obs_dim == 45
+    assert read.observation_terms == contract.observation_terms
+    assert read.provenance.iteration == 1
+
+    import onnx
+    model = onnx.load(str(path))
+    assert model.opset_import[0].version >= 17
+    assert [i.name for i in model.graph.input] == ["obs"] and [o.name for o in model.graph.output] == ["actions"]
+
+
+def test_parity_check_catches_a_different_graph(repo_root, tmp_path, small_config):
+    from jumper_train.export import ExportParityError, export_policy, verify_parity
+    from jumper_train.runner import Runner
+
+    runner = Runner(small_config(repo_root, 0, n_envs=4, iterations=1, patch_len=5), tmp_path, progress=False)
+    module = runner.policy.policy_module()
+    path = export_policy(module, runner.export_contract(), tmp_path / "policy.onnx")
+    with torch.no_grad():
+        module.actor[0].bias.add_(0.1)  # the torch side drifts from what was written
+    with pytest.raises(ExportParityError):
+        verify_parity(path, module, 45)

@@ -1,0 +1,67 @@
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from jumper_train.jumpstart import JumpStartConfig, JumpStartSchedule
+
+
+def test_schedule_matches_the_paper_formula_with_env_scaled_interval():
+    s = JumpStartSchedule(JumpStartConfig(n0_patches=2, patch_len=25, m_paper_iterations=300, n_paper_envs=4096), 512)
+    # m = 300 * 4096 / 512 = 2400: the env steps between drops equal the paper's 300 * 4096 * 25
+    assert s.interval_iterations == 2400
+    assert [s.n_guide_patches(it) for it in (0, 2399, 2400, 4799, 4800, 10**6)] == [2, 2, 1, 1, 0, 0]
+    paper = JumpStartSchedule(JumpStartConfig(), 4096)
+    assert paper.interval_iterations == 300
+
+
+def test_guide_mask_follows_the_patch_index_within_the_episode():
+    s = JumpStartSchedule(JumpStartConfig(n0_patches=2, patch_len=25, m_paper_iterations=1, n_paper_envs=1), 1)
+    steps = np.array([0, 24, 25, 49, 50, 499])
+    assert s.guide_mask(0, steps).tolist() == [True, True, True, True, False, False]
+    assert s.guide_mask(1, steps).tolist() == [True, True, False, False, False, False]
+    assert not s.guide_mask(2, steps).any()
+
+
+def test_guided_rollout_executes_guide_actions_in_the_first_patches(repo_root, tmp_path, stage0_policy, small_config):
+    import onnxruntime as ort
+
+    from jumper_train.runner import Runner
+
+    patch = 5
+    cfg = small_config(repo_root, 1, n_envs=6, iterations=3, patch_len=patch)
+    runner = Runner(cfg, tmp_path, guide=stage0_policy, progress=False)
+    assert runner.schedule.n_guide_patches(0) == 2
+    guide = ort.InferenceSession(stage0_policy, providers=["CPUExecutionProvider"])
+    for iteration in range(3):
+        runner.iteration = iteration
+        start_steps = runner.env.episode_step.copy()
+        runner.collect()
+        s = runner.storage
+        for t in range(patch):
+            step_in_episode = start_steps + t  # no episode ends this early: the stand-up cannot fail in 15 steps
+            guided = step_in_episode < 2 * patch
+            assert (s.learner_mask[t].numpy() == (~guided)).all(), f"iteration {iteration} step {t}"
+            want = guide.run(["actions"], {"obs": s.obs[t].numpy()})[0]
+            got = s.actions[t].numpy()
+            if guided.any():
+                assert np.allclose(got[guided], want[guided], atol=1e-5), "guide actions were not executed"
+            if (~guided).any():
+                assert not np.allclose(got[~guided], want[~guided], atol=1e-2), "learner steps used the guide"
+        s.clear()
+
+
+def test_stage1_without_guide_fails_clearly(repo_root, tmp_path, small_config):
+    from jumper_train.runner import Runner
+
+    with pytest.raises(ValueError, match="needs --guide"):
+        Runner(small_config(repo_root, 1), tmp_path, progress=False)
+
+
+def test_guide_with_other_gains_is_refused(repo_root, tmp_path, stage0_policy, small_config):
+    from jumper_train.runner import Runner
+
+    cfg = small_config(repo_root, 1, physics={"timestep_s": 0.004, "decimation": 5, "kp": 20.0, "kd": 0.5})
+    with pytest.raises(ValueError, match="PD gains"):
+        Runner(cfg, tmp_path, guide=stage0_policy, progress=False)

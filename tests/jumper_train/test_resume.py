@@ -1,0 +1,63 @@
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import torch
+
+
+def _params(runner):
+    return {k: v.clone() for k, v in runner.policy.state_dict().items()}
+
+
+def test_resume_reproduces_the_next_iteration(repo_root, tmp_path, small_config):
+    from jumper_train.runner import Runner
+
+    cfg = small_config(repo_root, 0, n_envs=6, iterations=2, patch_len=6)
+    a = Runner(cfg, tmp_path / "a", progress=False)
+    ckpt = a.learn()
+    saved = tmp_path / "saved.pt"
+    shutil.copy(ckpt, saved)
+    a.cfg = small_config(repo_root, 0, n_envs=6, iterations=3, patch_len=6)
+    a.learn()
+
+    b = Runner(small_config(repo_root, 0, n_envs=6, iterations=3, patch_len=6), tmp_path / "b", resume=str(saved),
+               progress=False)
+    assert b.iteration == 2
+    b.learn()
+    pa, pb = _params(a), _params(b)
+    for k in pa:
+        assert torch.equal(pa[k], pb[k]), f"{k} differs after resuming"
+    ha, hb = a.logger.history[-1], b.logger.history[-1]
+    for key in ("reward/total", "loss/value", "loss/surrogate", "train/learning_rate"):
+        assert ha[key] == hb[key], key
+    assert [r["iteration"] for r in b.logger.history] == [1, 2, 3]
+
+
+def test_sigterm_writes_a_checkpoint_that_resumes(repo_root, tmp_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "jumper_train.cli", "stage", "0", "--envs", "4", "--iterations", "100000",
+           "--out", str(out), "--no-progress"]
+    proc = subprocess.Popen(cmd, cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 60
+        metrics = out / "metrics.jsonl"
+        while time.monotonic() < deadline and not (metrics.exists() and metrics.read_text().count("\n") >= 1):
+            time.sleep(0.2)
+        assert metrics.exists(), "training never logged an iteration"
+        proc.send_signal(signal.SIGTERM)
+        output, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, output.decode()
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=False)
+    assert 1 <= ckpt["iteration"] < 100000
+    done = ckpt["iteration"]
+    resumed = subprocess.run([sys.executable, "-m", "jumper_train.cli", "stage", "0", "--resume",
+                              str(out / "checkpoint.pt"), "--iterations", str(done + 1), "--out", str(out),
+                              "--no-progress"], cwd=repo_root, capture_output=True, text=True, timeout=120)
+    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+    assert torch.load(out / "checkpoint.pt", weights_only=False)["iteration"] == done + 1
+    assert (out / "policy.onnx").is_file()

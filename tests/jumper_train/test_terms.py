@@ -1,0 +1,94 @@
+import dataclasses
+
+import numpy as np
+import pytest
+
+from jumper_train.config import train_config_from_dict
+from jumper_train.configio import ConfigError
+from jumper_train.terms import RewardManager, TermConfig, TerminationConfig, TerminationManager
+
+
+def test_unknown_reward_name_fails_at_start_up():
+    with pytest.raises(ValueError, match="unknown reward term 'tracking_lin_vel'"):
+        RewardManager((TermConfig("tracking_lin_vel", 1.0),))
+
+
+def test_unknown_parameter_fails_at_start_up():
+    with pytest.raises(ValueError, match=r"unknown params \['sigma'\]"):
+        RewardManager((TermConfig("track_lin_vel_exp", 1.0, {"sigma": 0.5}),))
+
+
+def test_unknown_termination_fails_at_start_up():
+    with pytest.raises(ValueError, match="unknown termination term 'fell'"):
+        TerminationManager((TerminationConfig("fell"),))
+
+
+def test_config_rejects_unknown_keys_and_terms(repo_root):
+    import yaml
+
+    data = yaml.safe_load((repo_root / "config/train/stage0.yaml").read_text())
+    bad = dict(data, env=dict(data["env"], n_env=3))
+    with pytest.raises(ConfigError, match="unknown key.*n_env"):
+        train_config_from_dict(bad)
+    bad = dict(data, env=dict(data["env"], rewards=data["env"]["rewards"] + [{"name": "no_such_term"}]))
+    with pytest.raises(ValueError, match="no_such_term"):
+        train_config_from_dict(bad)
+
+
+def make_env(repo_root, small_config, **changes):
+    from jumper_train.env import JumperEnv
+
+    cfg = small_config(repo_root, 0, n_envs=6, **changes)
+    return JumperEnv(cfg.env, 0, seed=3)
+
+
+def test_total_reward_is_the_sum_of_weighted_dt_scaled_terms(repo_root, small_config):
+    env = make_env(repo_root, small_config)
+    env.reset()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        result = env.step(rng.normal(size=(6, 12)))
+    total = sum(result.reward_terms.values())
+    assert np.allclose(result.reward, total)
+    # each logged part is weight * raw term * dt: recompute one by hand from the state
+    state = env._state()
+    raw = np.sum(np.square(state.action - state.last_action), axis=1)
+    assert np.allclose(result.reward_terms["action_rate_l2"], -0.01 * raw * env.dt)
+
+
+def test_weight_zero_disables_a_term(repo_root, small_config):
+    from jumper_train.config import load_train_config
+
+    cfg = load_train_config(repo_root / "config/train/stage0.yaml")
+    rewards = tuple(dataclasses.replace(t, weight=0.0) if t.name == "collision_count" else t
+                    for t in cfg.env.rewards)
+    manager = RewardManager(rewards)
+    assert "collision_count" not in manager.names and "action_rate_l2" in manager.names
+
+
+def test_flipped_robot_terminates_with_the_termination_penalty(repo_root, small_config):
+    env = make_env(repo_root, small_config)
+    env.reset()
+    qpos = env.backend.qpos
+    ix = env.backend.index
+    qpos[0, ix.root_qpos + 2] = 0.6
+    qpos[0, ix.root_qpos + 3:ix.root_qpos + 7] = (0.0, 1.0, 0.0, 0.0)  # rolled upside down: up vector z = -1
+    env.backend.set_state(np.array([0]), qpos[:1])
+    result = env.step(np.zeros((6, 12)))
+    assert result.done[0] and not result.time_out[0]
+    assert result.reward_terms["termination"][0] == pytest.approx(-200.0 * env.dt)
+    assert result.episodes and result.episodes[0]["failed"]
+    assert env.episode_step[0] == 0  # it was reset
+
+
+def test_time_out_is_not_a_failure(repo_root, small_config):
+    env = make_env(repo_root, small_config, episode_length_s=0.1)
+    env.reset()
+    env.episode_step[:] = 0
+    env.initial_episode_step[:] = 0
+    for _ in range(4):
+        result = env.step(np.zeros((6, 12)))
+        assert not result.done.any()
+    result = env.step(np.zeros((6, 12)))
+    assert result.time_out.all() and result.done.all()
+    assert result.reward_terms["termination"].sum() == 0.0
