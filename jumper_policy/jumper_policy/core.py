@@ -84,6 +84,7 @@ class TickResult:
     compute_s: float
     trip: Trip | None = None
     transitions: list[str] = field(default_factory=list)
+    refusal: str = ""  # why autostart could not enter POLICY this tick
 
 
 @dataclass
@@ -379,6 +380,8 @@ class ControllerCore:
                 t = self.request_mode("policy", now_s)
                 if t.ok:
                     result.transitions.append(t.message)
+                else:
+                    result.refusal = t.message  # autostart keeps asking every tick; the node logs changes only
         elif command is None and self.modes.mode == Mode.POLICY:
             command = self._policy_command(now_s, result)
         if command is None:

@@ -128,6 +128,7 @@ class ControllerNode(Node):
         self._last_status_s = -1e9
         self._last_mode = self.core.modes.mode
         self._reject_logged: dict[str, int] = {}
+        self._last_refusal = ""
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="control_loop", daemon=True)
         if start_loop:
@@ -296,6 +297,11 @@ class ControllerNode(Node):
         self._compute_us = 1e6 * result.compute_s
         for text in result.transitions:
             self.get_logger().info(text)
+        # the reason text carries ages in ms that change every tick: compare up to the first "(" to log changes only
+        refusal_kind = result.refusal.split("(")[0]
+        if result.refusal and refusal_kind != self._last_refusal:
+            self.get_logger().warning(f"autostart: POLICY refused: {result.refusal}")
+        self._last_refusal = refusal_kind
         if result.trip is not None:
             self.get_logger().error(f"safety trip -> damping: {result.trip}")
         if result.mode != self._last_mode or now - self._last_status_s >= self.config.status_period_s:

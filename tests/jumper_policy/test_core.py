@@ -210,6 +210,7 @@ def test_bad_model_is_refused_with_every_reason(tmp_path, contract, linear_polic
     robot = Robot(core, contract)
     results = run(core, robot, 0.0, 20)
     assert all(r.mode != Mode.POLICY for r in results) and results[-1].mode == Mode.STAND  # stands, never runs
+    assert "stance_leg" in results[-1].refusal  # autostart says why it cannot go on
     refused = core.request_mode("policy", 1.0)
     assert not refused.ok and "stance_leg" in refused.message and "control_period_s" in refused.message
 
