@@ -6,7 +6,7 @@ Rows:
   BatchedSim         what the trainer calls (mujoco.batch.Batch + numpy readouts), env-steps/s and physics steps/s.
   solver variants    BatchedSim N=64, 2 threads, for each candidate setting: throughput on a moving gait, and two
                      quality numbers of standing still for 2 s: base height and foot creep between t = 1 s and 2 s.
-  terrains           BatchedSim on hfield terrains (when jumper_sim.terrain is importable).
+  terrains           raw mj_step and BatchedSim on every terrain kind at level 9 (jumper_sim.terrain hfields).
 The moving gait: q* = home + 0.35 sin(2 pi 2 Hz t + phase_j): the legs swing, feet make and break contact.
 Usage: python bench/bench_sim.py [--quick] [--no-write]   (one run: ~45 s on 2 idle cores)
 Numbers move by +-30 % when other processes share the cores: compare rows of one run, not across runs.
@@ -41,10 +41,11 @@ def gait_targets(n_envs: int, n_steps: int, control_dt: float, seed: int = 0) ->
     return robot.DEFAULT_JOINT_POS + 0.35 * np.sin(2 * np.pi * 2.0 * t + phase)
 
 
-def bench_raw(model: mujoco.MjModel, decimation: int, seconds: float) -> float:
+def bench_raw(model: mujoco.MjModel, decimation: int, seconds: float,
+              start: tuple[tuple[float, float], float] = ((0.0, 0.0), 0.0)) -> float:
     index = ModelIndex.of(model)
     data = mujoco.MjData(model)
-    data.qpos[:] = home_qpos(model)
+    data.qpos[:] = home_qpos(model, xy=start[0], z=start[1] + robot.DEFAULT_BASE_HEIGHT_M)
     n_ctrl = int(seconds / (model.opt.timestep * decimation))
     targets = gait_targets(1, n_ctrl, model.opt.timestep * decimation)[:, 0]
     start = time.perf_counter()
@@ -179,14 +180,17 @@ def main() -> None:
         terrain = None
     if terrain is not None:
         cfg = terrain.load_terrain_config()
-        for kind, level in (("T3_rough", 9), ("T4_stairs", 9), ("T6_stones", 5)):
-            tile = terrain.make_terrain(kind, level, 0, cfg)
+        for kind in terrain.KINDS:
+            tile = terrain.make_terrain(kind, 9, 0, cfg)
             hf_model = build_model(base, tile)
-            rate, unstable, _ = bench_batched(hf_model, 64, 2, base.decimation, max(5, int(100 * scale)),
+            raw = bench_raw(hf_model, base.decimation, 2 * scale, start=(tile.start_xy_m, tile.start_z_m))
+            rate, unstable, _ = bench_batched(hf_model, 64, 2, base.decimation, max(5, int(60 * scale)),
                                               start_xy=tile.start_xy_m, start_z=tile.start_z_m)
             shape = tile.height_field.heights_m.shape
-            add(f"BatchedSim N=64, 2 threads, {kind} level {level}", f"{rate:,.0f} env-steps/s",
-                f"hfield {shape[1]}x{shape[0]} at {tile.height_field.resolution_m} m, {unstable} unstable")
+            add(f"{kind} level 9: raw mj_step 1 thread | BatchedSim N=64 2 threads",
+                f"{raw:,.0f} | {rate:,.0f}",
+                f"steps/s | env-steps/s; hfield {shape[1]}x{shape[0]} at {tile.height_field.resolution_m} m, "
+                f"{unstable} unstable")
 
     if not args.no_write:
         stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")

@@ -14,6 +14,8 @@ Contact flags are "any substep": true if the contact existed at any of the `deci
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import mujoco.batch
 import numpy as np
@@ -23,6 +25,13 @@ from jumper_sim.model import ModelIndex
 
 _STAGE_ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _STAGE_NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+
+
+def _slice_if_contiguous(indices: np.ndarray) -> slice | np.ndarray:
+    """A slice for an ascending run of indices (numpy assigns through slices ~6x faster than through index arrays)."""
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
 
 
 def _as_batch(value: np.ndarray | float, n: int, name: str, width: int = robot.N_JOINTS) -> np.ndarray:
@@ -47,7 +56,7 @@ class BatchedSim:
       joint_pos (N,12), joint_vel (N,12) in robot.JOINT_NAMES order, joint_torque (N,12) applied after the clamp,
       foot_pos_w (N,4,3), foot_contact (N,4) bool, foot_force_w (N,4,3) ground force on each foot,
       foot_force_n (N,4) its magnitude, forbidden_contact (N, len(robot.CONTACT_GROUP_NAMES)) bool,
-      imu_gyro_b (N,3), imu_accel_b (N,3), unstable (N,) bool: MuJoCo raised a warning (e.g. diverging
+      imu_gyro_b (N,3), imu_accel_b (N,3), imu_quat_wxyz (N,4) (the IMU site's orientation), unstable (N,) bool: MuJoCo raised a warning (e.g. diverging
       accelerations) in that env during the step; reset it.
     """
 
@@ -69,7 +78,14 @@ class BatchedSim:
         self._ctrl = self._batch.bind("ctrl")
         self._time = self._batch.bind("time")
         self._sensordata = self._batch.bind("sensordata")
-        self._record = {"sensordata": np.zeros((n_envs, decimation, model.nsensordata))}
+        self._pd = _slice_if_contiguous(self.index.pd_ctrl)
+        self._ff = _slice_if_contiguous(self.index.ff_ctrl)
+        if decimation == 1:
+            # one substep: the bound sensordata (refreshed by every call) is the whole record, and Batch.step
+            # skips rollout's per-call record set-up
+            self._record = {"sensordata": self._sensordata[:, None, :]}
+        else:
+            self._record = {"sensordata": np.zeros((n_envs, decimation, model.nsensordata))}
         self._kd = np.broadcast_to(-model.actuator_biasprm[self.index.pd_ctrl, 2], (n_envs, robot.N_JOINTS)).copy()
         self._gainprm: np.ndarray | None = None
         self._biasprm: np.ndarray | None = None
@@ -85,13 +101,21 @@ class BatchedSim:
     def step(self, q_target: np.ndarray, tau_ff: np.ndarray | float = 0.0, dq_target: np.ndarray | float = 0.0) -> None:
         """Hold targets for `decimation` substeps: tau = clip(kp (q* - q) + kd (dq* - dq) + tau_ff, +-limit)."""
         n = self.n_envs
-        self._ctrl[:, self.index.pd_ctrl] = _as_batch(q_target, n, "q_target")
+        self._ctrl[:, self._pd] = _as_batch(q_target, n, "q_target")
         # the motor actuator carries tau_ff and the kd dq* half of the damping term (the PD bias has -kd dq)
-        feed_forward = _as_batch(tau_ff, n, "tau_ff")
-        if not (np.isscalar(dq_target) and dq_target == 0.0):
-            feed_forward = feed_forward + self._kd * _as_batch(dq_target, n, "dq_target")
-        self._ctrl[:, self.index.ff_ctrl] = feed_forward
-        self._batch.rollout(self.decimation, record=("sensordata",), out=self._record)
+        if np.isscalar(dq_target) and dq_target == 0.0:
+            if np.isscalar(tau_ff):
+                if not math.isfinite(tau_ff):
+                    raise ValueError("tau_ff: contains NaN or Inf")
+                self._ctrl[:, self._ff] = tau_ff
+            else:
+                self._ctrl[:, self._ff] = _as_batch(tau_ff, n, "tau_ff")
+        else:
+            self._ctrl[:, self._ff] = _as_batch(tau_ff, n, "tau_ff") + self._kd * _as_batch(dq_target, n, "dq_target")
+        if self.decimation == 1:
+            self._batch.step()
+        else:
+            self._batch.rollout(self.decimation, record=("sensordata",), out=self._record)
         self._refresh()
 
     def set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float, env_ids: np.ndarray | None = None) -> None:
@@ -140,7 +164,8 @@ class BatchedSim:
         # until the next step, the PD holds the reset pose rather than pulling to zero
         self._ctrl[ids[:, None], self.index.pd_ctrl[None, :]] = qpos[:, self.index.joint_qpos]
         self._batch.forward(ids, stage=_STAGE_ACC)
-        self._record["sensordata"][ids] = self._sensordata[ids][:, None, :]
+        if self.decimation > 1:
+            self._record["sensordata"][ids] = self._sensordata[ids][:, None, :]
         self._warnings[ids] = self._warning_counts()[ids]
         self._cache = {}
         self.unstable[ids] = False
@@ -255,6 +280,10 @@ class BatchedSim:
     @property
     def imu_gyro_b(self) -> np.ndarray:
         return self._cached("imu_gyro_b", lambda: self._last[:, self.index.gyro])
+
+    @property
+    def imu_quat_wxyz(self) -> np.ndarray:
+        return self._cached("imu_quat_wxyz", lambda: self._last[:, self.index.imu_quat])
 
     @property
     def imu_accel_b(self) -> np.ndarray:

@@ -50,10 +50,6 @@ def _stamp(seconds: float) -> Time:
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def _xyzw(quat_wxyz: np.ndarray) -> tuple[float, float, float, float]:
-    return float(quat_wxyz[1]), float(quat_wxyz[2]), float(quat_wxyz[3]), float(quat_wxyz[0])
-
-
 class _Throttle:
     """Log the 1st, 2nd, 4th, 8th ... occurrence: visible without flooding at the command rate."""
 
@@ -112,8 +108,31 @@ class SimNode(Node):
         self._viewer = self._video = None
         self._open_outputs()
 
+        # messages published at the physics rate are built once and refilled: constructing them costs more than
+        # the physics step
         self._joint_msg = JointState()
         self._joint_msg.name = list(robot.JOINT_NAMES)
+        self._imu_msg = Imu()
+        self._imu_msg.header.frame_id = cfg.imu_frame
+        s2r = cfg.sim.sim2real
+        if s2r.enabled:
+            for covariance, sigma in ((self._imu_msg.orientation_covariance, s2r.quat_noise_rad),
+                                      (self._imu_msg.angular_velocity_covariance, s2r.gyro_noise_rad_s),
+                                      (self._imu_msg.linear_acceleration_covariance, s2r.accel_noise_m_s2)):
+                covariance[0] = covariance[4] = covariance[8] = sigma * sigma
+        self._clock_msg = Clock()
+        self._odom_msg = Odometry()
+        self._odom_msg.header.frame_id = cfg.world_frame
+        self._odom_msg.child_frame_id = cfg.base_frame
+        self._height_msgs = {}
+        for region, spec in ((HeightMap.REGION_BODY, self._heightmap_config.body),
+                             (HeightMap.REGION_FOOT, self._heightmap_config.foot)):
+            msg = HeightMap()
+            msg.header.frame_id = cfg.heightmap_frame
+            msg.region = region
+            msg.rows, msg.cols, msg.resolution = spec.rows, spec.cols, float(spec.resolution_m)
+            msg.origin.orientation.w = 1.0
+            self._height_msgs[region] = msg
         self._running = True
         self._thread = threading.Thread(target=self._loop, name="physics", daemon=True)
         self._thread.start()
@@ -280,7 +299,8 @@ class SimNode(Node):
         k = self._step_index
         stamp = _stamp(self._clock_s)
         if k % self._every["clock"] == 0:
-            self.clock_pub.publish(Clock(clock=stamp))
+            self._clock_msg.clock = stamp
+            self.clock_pub.publish(self._clock_msg)
         publish_joints = k % self._every["joint_state"] == 0
         publish_imu = k % self._every["imu"] == 0
         if publish_joints or publish_imu:
@@ -327,34 +347,26 @@ class SimNode(Node):
         self.joint_pub.publish(msg)
 
     def _publish_imu(self, reading, stamp: Time) -> None:
-        msg = Imu()
+        msg = self._imu_msg
         msg.header.stamp = stamp
-        msg.header.frame_id = self.config.imu_frame
+        q = reading.imu_quat_wxyz.tolist()
         o = msg.orientation
-        o.x, o.y, o.z, o.w = _xyzw(reading.imu_quat_wxyz)
+        o.w, o.x, o.y, o.z = q
         g, a = msg.angular_velocity, msg.linear_acceleration
-        g.x, g.y, g.z = (float(v) for v in reading.imu_gyro_b)
-        a.x, a.y, a.z = (float(v) for v in reading.imu_accel_b)
-        s2r = self.config.sim.sim2real
-        if s2r.enabled:
-            for covariance, sigma in ((msg.orientation_covariance, s2r.quat_noise_rad),
-                                      (msg.angular_velocity_covariance, s2r.gyro_noise_rad_s),
-                                      (msg.linear_acceleration_covariance, s2r.accel_noise_m_s2)):
-                covariance[0] = covariance[4] = covariance[8] = sigma * sigma
+        g.x, g.y, g.z = reading.imu_gyro_b.tolist()
+        a.x, a.y, a.z = reading.imu_accel_b.tolist()
         self.imu_pub.publish(msg)
 
     def _publish_odom(self, stamp: Time) -> None:
         base = self.core.base_state()
-        msg = Odometry()
+        msg = self._odom_msg
         msg.header.stamp = stamp
-        msg.header.frame_id = self.config.world_frame
-        msg.child_frame_id = self.config.base_frame
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        p.x, p.y, p.z = (float(v) for v in base["pos_w"])
-        o.x, o.y, o.z, o.w = _xyzw(base["quat_wxyz"])
+        p.x, p.y, p.z = base["pos_w"].tolist()
+        o.w, o.x, o.y, o.z = base["quat_wxyz"].tolist()
         v, w = msg.twist.twist.linear, msg.twist.twist.angular
-        v.x, v.y, v.z = (float(x) for x in base["lin_vel_b"])  # nav_msgs: twist in child_frame_id
-        w.x, w.y, w.z = (float(x) for x in base["ang_vel_b"])
+        v.x, v.y, v.z = base["lin_vel_b"].tolist()  # nav_msgs: twist in child_frame_id
+        w.x, w.y, w.z = base["ang_vel_b"].tolist()
         self.odom_pub.publish(msg)
 
     def _publish_heightmaps(self, stamp: Time) -> None:
@@ -369,15 +381,13 @@ class SimNode(Node):
         for publisher, region, spec, values, centre in (
                 (self.height_body_pub, HeightMap.REGION_BODY, specs.body, body, (0.0, 0.0)),
                 (self.height_foot_pub, HeightMap.REGION_FOOT, specs.foot, foot, foot_local)):
-            msg = HeightMap()
+            msg = self._height_msgs[region]
             msg.header.stamp = stamp
-            msg.header.frame_id = self.config.heightmap_frame
-            msg.region = region
-            msg.rows, msg.cols, msg.resolution = spec.rows, spec.cols, float(spec.resolution_m)
             msg.origin.position.x = float(centre[0] + spec.offset_x_m)
             msg.origin.position.y = float(centre[1] + spec.offset_y_m)
-            msg.origin.orientation.w = 1.0
-            msg.heights = values.astype(np.float32).tolist()
+            heights = array.array("f")
+            heights.frombytes(np.ascontiguousarray(values, dtype=np.float32).tobytes())
+            msg.heights = heights
             publisher.publish(msg)
 
     def _publish_status(self, state=None) -> None:

@@ -283,9 +283,9 @@ class RobotSim:
 
     def sensors(self) -> SensorReading:
         sim = self.sim
-        quat = sim.sensor(robot.QUAT_SENSOR)[0]
-        reading = SensorReading(sim.joint_pos[0].copy(), sim.joint_vel[0].copy(), sim.joint_torque[0].copy(),
-                                quat, sim.imu_gyro_b[0].copy(), sim.imu_accel_b[0].copy())
+        quat = sim.imu_quat_wxyz[0]
+        reading = SensorReading(sim.joint_pos[0], sim.joint_vel[0], sim.joint_torque[0], quat, sim.imu_gyro_b[0],
+                                sim.imu_accel_b[0])
         s2r = self.config.sim2real
         if not s2r.enabled:
             return reading

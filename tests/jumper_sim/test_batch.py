@@ -45,12 +45,13 @@ def test_home_pose_holds_under_pd_for_two_seconds(model):
     assert np.all(sim.foot_force_n >= sim.foot_force_w[..., 2])
 
 
-def test_batch_equals_a_plain_mj_step_loop(model):
+@pytest.mark.parametrize("decimation", [1, PHYSICS.decimation])
+def test_batch_equals_a_plain_mj_step_loop(model, decimation):
     n_envs, n_control_steps = 3, 30
     rng = np.random.default_rng(0)
     targets = robot.DEFAULT_JOINT_POS + rng.uniform(-0.4, 0.4, size=(n_control_steps, n_envs, 12))
     tau_ff = rng.uniform(-2.0, 2.0, size=(n_control_steps, n_envs, 12))
-    sim = BatchedSim(model, n_envs=n_envs, n_threads=2, decimation=PHYSICS.decimation)
+    sim = BatchedSim(model, n_envs=n_envs, n_threads=2, decimation=decimation)
     start = np.tile(home_qpos(model), (n_envs, 1))
     start[:, 0] = [0.0, 0.5, -0.5]
     sim.set_state(np.arange(n_envs), start)
@@ -65,7 +66,7 @@ def test_batch_equals_a_plain_mj_step_loop(model):
         for k in range(n_control_steps):
             data.ctrl[index.pd_ctrl] = targets[k, env]
             data.ctrl[index.ff_ctrl] = tau_ff[k, env]
-            for _ in range(PHYSICS.decimation):
+            for _ in range(decimation):
                 mujoco.mj_step(model, data)
             np.testing.assert_array_equal(batched[k][env], data.qpos, err_msg=f"env {env} control step {k}")
         np.testing.assert_array_equal(sim.joint_torque[env], data.sensordata[index.torque])
