@@ -376,7 +376,7 @@ class ControllerCore:
                 np.full(self.n_joints, self.config.stand_kp),
                 np.full(self.n_joints, self.config.stand_kd),
             )
-            if self.config.autostart and self.policy is not None and self.modes.stand_remaining_s(now_s) == 0.0:
+            if self.config.autostart and self.modes.stand_remaining_s(now_s) == 0.0:
                 t = self.request_mode("policy", now_s)
                 if t.ok:
                     result.transitions.append(t.message)
