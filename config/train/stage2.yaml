@@ -26,7 +26,8 @@ env:
   # smaller than IsaacLab's 17 x 11 scan: 2 CPU cores sample them every step
   height_grid_body: {rows: 11, cols: 7, resolution_m: 0.1}
   height_grid_foot: {rows: 5, cols: 5, resolution_m: 0.05}
-  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0}
+  # 5 cm heightfield cells: T3/T4 need no finer grid, and mj_step is 2-3x cheaper than at 2.5 cm (bench/RESULTS.md)
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0, params: {resolution_m: 0.05}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it
   commands: {type: velocity, zero_fraction: 0.0, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],

@@ -58,6 +58,7 @@ env:
     # standing on four feet, and the paper's guide window (n0 = 2 patches of 25 steps) is exactly what "covers
     # the stand-up phase"; the same 50 steps give the learner that time once the guide has been scheduled out.
     - {name: non_stance_foot_contact, params: {grace_steps: 50}}
+    - {name: fell_in_pit, params: {min_z_m: -0.3}}   # gap/stone tops at z 0, pits 1 m deep
     - {name: goal_reached}
 # the dense baselines (--baseline dense | dense-pretrained) add these (paper Table I "dense terms")
 dense_rewards:

@@ -415,6 +415,13 @@ def base_too_low(s: EnvState, min_height_m: float = 0.1, grace_steps: int = 0):
     return (s.episode_step > grace_steps) & (s.base_height_m < min_height_m)
 
 
+@termination("fell_in_pit")
+def fell_in_pit(s: EnvState, min_z_m: float = -0.3):
+    """World base z below min_z_m: fallen into a gap or the stone pit (tops are at z 0), even if it landed on its
+    feet on the pit floor where the height above the terrain looks normal."""
+    return s.base_pos_w[:, 2] < min_z_m
+
+
 @termination("goal_reached", kind="success")
 def goal_reached(s: EnvState):
     """The base is inside the goal region at the terrain bound (paper: "reach terrain bound")."""

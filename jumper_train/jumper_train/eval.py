@@ -1,0 +1,130 @@
+"""`jumper-train eval`: paper Table II metrics of an exported policy on held-out seeds, as JSON and a markdown table.
+
+The policy runs through onnxruntime (the deployed artifact) in the training env of its stage, on one terrain kind
+at one fixed level, with env and terrain seeds never used in training (training uses seed 1 and terrain seed 0).
+Each of the K envs contributes its first full episode (taking the first K finished episodes would favour short,
+failed ones). Per-step quantities are averaged over the episode's steps, then mean +- std over episodes.
+
+Metrics, all normalised to [0, 1] (paper Table II notes) except level and success:
+  R_rear   leg-on-air reward of the rear legs: mean over steps and both rear feet of
+           1{foot not in contact} * min(1, foot height above terrain / metrics.rear_target_height_m).
+  R_front  the same for the front foot that is not the stance foot (target metrics.front_target_height_m): the
+           paper's "monoped posture" leg-on-air column.
+  P_base   base collision penalty: share of steps in which any of base, hips, thighs or calves touches.
+  P_mono   hand collision penalty: share of steps after the stand-up grace period (the non_stance_foot_contact
+           termination's grace_steps, 50 by default) in which any foot but the stance foot touches.
+  T_vel    velocity-tracking return: mean over steps of exp(-||min(v, v_cmd) - v_cmd||^2 / 0.25) (Table I's
+           track_lin_vel kernel, heading frame); velocity stages only.
+  T_reach  goal-reaching progress: clip(1 - final distance to the goal / initial distance, 0, 1); terrains with a
+           goal only.
+  level    the terrain level evaluated (0-9).
+  success  % of episodes that ended without a failure termination and, for velocity stages, covered at least
+           metrics.min_progress_fraction of the commanded distance (goal stages: reached the goal region).
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+from typing import Any
+
+import numpy as np
+
+from jumper_policy.contract import read_from_onnx
+
+from .config import load_train_config
+
+METRICS = ("R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach")
+CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
+MAX_EVAL_ENVS = 512
+
+
+def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, episodes: int = 20,
+             config: str | pathlib.Path | None = None, seed: int = 10_000, n_envs: int | None = None) -> dict[str, Any]:
+    import onnxruntime as ort
+
+    from .env import JumperEnv
+
+    policy = pathlib.Path(policy)
+    contract = read_from_onnx(policy)
+    cfg = load_train_config(config or CONFIG_DIR / f"stage{contract.stage}.yaml")
+    if episodes < 1 or episodes > MAX_EVAL_ENVS:
+        raise ValueError(f"--episodes must be in 1..{MAX_EVAL_ENVS}, got {episodes}")
+    if not 0 <= level <= 9:
+        raise ValueError(f"--level must be in 0..9, got {level}")
+    kinds = () if terrain == "flat" else (terrain,)
+    env_cfg = dataclasses.replace(
+        cfg.env, n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
+        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed),
+        curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
+        init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
+    env = JumperEnv(env_cfg, contract.stage, seed)
+    mismatch = [f for f in ("observation_terms", "action_scale", "action_offset", "kp", "kd", "control_period_s",
+                            "height_grid_body", "height_grid_foot", "command_type")
+                if getattr(env.contract, f) != getattr(contract, f)]
+    if mismatch:
+        raise ValueError(f"{policy} does not match the stage-{contract.stage} config ({config or 'default'}): "
+                         f"{', '.join(mismatch)} differ")
+    env.curriculum.levels[:] = level
+    obs, _ = env.reset()
+    session = ort.InferenceSession(str(policy), providers=["CPUExecutionProvider"])
+    first: dict[int, dict] = {}
+    max_steps = env.max_episode_steps + 1
+    for _ in range(max_steps):
+        actions = session.run(["actions"], {"obs": obs.astype(np.float32)})[0]
+        before = env.episode_step.copy()
+        result = env.step(actions)
+        done_ids = np.flatnonzero(result.done)
+        for rec, i in zip(result.episodes, done_ids):
+            if i not in first and i < episodes:
+                first[int(i)] = dict(rec, length=int(before[i]) + 1)
+        obs = result.obs
+        if len(first) >= episodes:
+            break
+    records = [first[i] for i in sorted(first)]
+    velocity = contract.command_type == "velocity"
+    summary: dict[str, Any] = {}
+    for key in METRICS:
+        if key == "T_vel" and not velocity or key == "T_reach" and not kinds or key == "P_mono" and contract.stage == 0:
+            summary[key] = None
+            continue
+        values = np.array([r[key] for r in records])
+        summary[key] = {"mean": float(values.mean()), "std": float(values.std())}
+    success = np.array([r["success"] for r in records], dtype=float)
+    return {
+        "policy": str(policy), "stage": contract.stage, "terrain": terrain, "level": level, "seed": seed,
+        "episodes": len(records), "metrics": summary,
+        "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},
+        "mean_episode_length_s": float(np.mean([r["length"] for r in records]) * env.dt),
+        "per_episode": records,
+    }
+
+
+def _fmt(m: dict | None) -> str:
+    if m is None:
+        return "-"
+    return f"{m['mean']:.2f} ± {m['std']:.2f}"
+
+
+def markdown(result: dict[str, Any]) -> str:
+    head = "| stage | terrain | R_rear ↑ | R_front ↑ | P_base ↓ | P_mono ↓ | T_vel ↑ | T_reach ↑ | level | success |"
+    sep = "|" + "---|" * 10
+    m = result["metrics"]
+    row = (f"| {result['stage']} | {result['terrain']} | " + " | ".join(_fmt(m[k]) for k in METRICS)
+           + f" | {result['level']} | {result['success_pct']['mean']:.0f}% |")
+    return (f"Evaluation of `{result['policy']}`: {result['episodes']} episodes, seed {result['seed']}, mean "
+            f"episode length {result['mean_episode_length_s']:.2f} s (definitions: jumper_train/eval.py)\n\n"
+            f"{head}\n{sep}\n{row}\n")
+
+
+def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    name = f"eval_stage{result['stage']}_{result['terrain']}_L{result['level']}"
+    json_path = out / f"{name}.json"
+    md_path = out / f"{name}.md"
+    json_path.write_text(json.dumps(result, indent=1, default=lambda x: None if isinstance(x, float)
+                                    and not math.isfinite(x) else x))
+    md_path.write_text(markdown(result))
+    return json_path, md_path
