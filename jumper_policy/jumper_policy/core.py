@@ -58,10 +58,21 @@ def expected_from_config(config: ControllerConfig) -> dict:
     return expected
 
 
+def heading_yaw(quat_wxyz) -> float:
+    """The heading of the yaw-aligned frame (goal_b, heightmaps), the same definition as the simulator and trainer.
+
+    atan2 of the world-xy projection of (body x + body z): the usual yaw when standing, and still defined through a
+    nose-down handstand, where body x points at the ground and its projection vanishes.
+    """
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    dx = 1.0 - 2.0 * (y * y + z * z) + 2.0 * (x * z + w * y)  # R[0, 0] + R[0, 2]
+    dy = 2.0 * (x * y + w * z) + 2.0 * (y * z - w * x)  # R[1, 0] + R[1, 2]
+    return math.atan2(dy, dx)
+
+
 def goal_in_yaw_frame(goal_xy_w: np.ndarray, base_xy_w: np.ndarray, base_quat_wxyz: np.ndarray) -> np.ndarray:
-    """[dx, dy, distance]: the goal relative to the base, rotated into the base's yaw frame."""
-    w, x, y, z = base_quat_wxyz
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    """[dx, dy, distance]: the goal relative to the base, rotated into the heading frame (see heading_yaw)."""
+    yaw = heading_yaw(base_quat_wxyz)
     d = np.asarray(goal_xy_w, dtype=np.float64) - np.asarray(base_xy_w, dtype=np.float64)
     c, s = math.cos(yaw), math.sin(yaw)
     dx, dy = c * d[0] + s * d[1], -s * d[0] + c * d[1]
@@ -215,6 +226,7 @@ class ControllerCore:
         return None
 
     def on_cmd_vel(self, vx: float, vy: float, wz: float) -> str | None:
+        """[vx, vy] in the heading frame (heading_yaw, as trained), wz about world z."""
         try:
             v = finite_vector((vx, vy, wz), 3, "cmd_vel")
         except InputRejected as exc:

@@ -33,3 +33,16 @@ def test_controller_robot_config_matches_the_simulators_robot(repo_root):
     np.testing.assert_allclose(cfg.joint_upper_rad, robot.JOINT_UPPER_RAD, atol=1e-4)
     np.testing.assert_allclose(cfg.torque_limits_nm, robot.TORQUE_LIMITS_NM, atol=1e-6)
     np.testing.assert_allclose(cfg.default_joint_pos, robot.DEFAULT_JOINT_POS, atol=1e-6)
+
+
+def test_heading_matches_the_simulators_and_trainers():
+    rotations = pytest.importorskip("jumper_sim.rotations")
+    from jumper_policy.core import heading_yaw
+
+    q = np.random.default_rng(0).normal(size=(200, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    nose_down = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0])  # pitched 90 deg: plain yaw degenerates
+    q = np.vstack([q, nose_down])
+    ours = np.array([heading_yaw(x) for x in q])
+    theirs = rotations.heading_yaw(q)
+    assert np.allclose(np.cos(ours), np.cos(theirs), atol=1e-9) and np.allclose(np.sin(ours), np.sin(theirs), atol=1e-9)
