@@ -106,6 +106,7 @@ class SimNode(Node):
         self._lockstep_steps = int(round(cfg.lockstep_period_s / self._dt)) if cfg.lockstep_period_s > 0 else 0
         self._rtf = 0.0
         self._viewer = self._video = None
+        self.failed = False
         self._open_outputs()
 
         # messages published at the physics rate are built once and refilled: constructing them costs more than
@@ -162,13 +163,6 @@ class SimNode(Node):
 
     def _open_outputs(self) -> None:
         cfg = self.config
-        if cfg.video_path:
-            from jumper_sim.render import RenderError, VideoRecorder
-
-            try:
-                self._video = VideoRecorder(self.core.sim.model, cfg.video_path, fps=cfg.video_fps)
-            except RenderError as exc:
-                self.get_logger().error(f"no video: {exc}")
         if cfg.viewer:
             if not os.environ.get("DISPLAY"):
                 self.get_logger().warning("viewer asked for but there is no DISPLAY: running headless")
@@ -212,8 +206,8 @@ class SimNode(Node):
             self._last_command_clock = None
             self._damping = False
             self._last_termination = Termination.NONE
-            if self._viewer is not None or self._video is not None:
-                self.get_logger().info("viewer/video keep the first episode's model: not updated after a reset")
+            if self._viewer is not None:
+                self.get_logger().info("the viewer keeps the first episode's model: not updated after a reset")
             self._publish_status()
         response.success, response.message = True, summary
         self.get_logger().info(summary)
@@ -239,13 +233,45 @@ class SimNode(Node):
     # -- physics loop -------------------------------------------------------------------------------------------
     def _loop(self) -> None:
         try:
+            if self.config.video_path:
+                self._open_video()  # here: the GL context belongs to the thread that renders
             self._run()
         except Exception as exc:
             if not self._running or not rclpy.ok():
                 return  # shutting down: rclpy's signal handler invalidated the context under a publish
-            # a crash of the physics thread must not pass silently
+            # a crash of the physics thread must not leave a node that publishes nothing: stop the process
+            self.failed = True
             self.get_logger().fatal(f"physics loop stopped: {type(exc).__name__}: {exc}")
-            raise
+            rclpy.try_shutdown()
+        finally:
+            self._close_video()
+
+    def _open_video(self) -> None:
+        from jumper_sim.render import RenderError, VideoRecorder
+
+        try:
+            self._video = VideoRecorder(self.core.sim.model, self.config.video_path, fps=self.config.video_fps)
+        except RenderError as exc:
+            self.get_logger().error(f"no video: {exc}")
+
+    def _capture(self) -> None:
+        try:
+            self._video.maybe_capture(self.core.sim.model, self.core.sim.get_data(0), self._clock_s)
+        except Exception as exc:  # rendering is optional: losing it must not stop the physics
+            self.get_logger().error(f"video stopped: {type(exc).__name__}: {exc}")
+            self._close_video()
+
+    def _close_video(self) -> None:
+        video, self._video = self._video, None
+        if video is None:
+            return
+        try:
+            path = video.close()
+        except Exception as exc:
+            self.get_logger().error(f"video not written: {type(exc).__name__}: {exc}")
+            return
+        if path is not None:
+            self.get_logger().info(f"video written to {path}")
 
     def _run(self) -> None:
         cfg = self.config
@@ -321,7 +347,7 @@ class SimNode(Node):
             if status_due or state.termination != self._last_termination:
                 self._publish_status(state)
         if self._video is not None and self._video.due(self._clock_s):
-            self._video.maybe_capture(self.core.sim.model, self.core.sim.get_data(0), self._clock_s)
+            self._capture()
         if self._viewer is not None and k % max(1, int(round(1 / (30 * self._dt)))) == 0:
             self._sync_viewer()
 
@@ -413,11 +439,7 @@ class SimNode(Node):
         with self._lock:
             self._command_arrived.notify_all()
         if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
-        if self._video is not None:
-            path = self._video.close()
-            if path is not None:
-                self.get_logger().info(f"video written to {path}")
+            self._thread.join(timeout=30.0)  # the physics thread writes the video on its way out
         if self._viewer is not None:
             self._viewer.close()
 
@@ -439,8 +461,11 @@ def main(args=None) -> None:
         pass
     finally:
         node.shutdown()
+        failed = node.failed
         node.destroy_node()
         rclpy.try_shutdown()
+    if failed:
+        sys.exit(1)
 
 
 if __name__ == "__main__":

@@ -22,7 +22,11 @@ class RenderError(RuntimeError):
 
 
 class VideoRecorder:
-    """Frames at `fps` of sim time from a tracking camera, written to `path` on close()."""
+    """Frames at `fps` of sim time from a tracking camera, written to `path` on close().
+
+    The GL context belongs to the thread that created the recorder: create, capture and close in one thread. A
+    capture with another model (a reset onto a new terrain) rebuilds the renderer for it; frames accumulate.
+    """
 
     def __init__(self, model: mujoco.MjModel, path: str | pathlib.Path, fps: float = 25.0, width: int = 320,
                  height: int = 240, track_body: str = "base"):
@@ -33,15 +37,13 @@ class VideoRecorder:
             raise RenderError(f"video_path {str(self.path)!r}: directory {self.path.parent} does not exist")
         if fps <= 0.0:
             raise RenderError(f"video fps must be > 0, got {fps}")
-        try:
-            self._renderer = mujoco.Renderer(model, height, width)
-        except Exception as exc:  # the GL backends raise assorted errors (ImportError, AttributeError, ...)
-            raise RenderError(f"offscreen rendering unavailable with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
-                              f"{exc} (set MUJOCO_GL=egl or osmesa before Python imports mujoco; egl needs libegl-mesa0, "
-                              f"osmesa libosmesa6)") from exc
+        self._size = (height, width)
+        self._track_body = track_body
+        self._model: mujoco.MjModel | None = None
+        self._renderer: mujoco.Renderer | None = None
         self._camera = mujoco.MjvCamera()
         self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self._camera.trackbodyid = model.body(track_body).id
+        self._use_model(model)
         self._camera.distance = 1.6
         self._camera.elevation = -20.0
         self._camera.azimuth = 135.0
@@ -49,6 +51,18 @@ class VideoRecorder:
         self.fps = fps
         self._next_s = 0.0
         self._frames: list[np.ndarray] = []
+
+    def _use_model(self, model: mujoco.MjModel) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+        try:
+            self._renderer = mujoco.Renderer(model, *self._size)
+        except Exception as exc:  # the GL backends raise assorted errors (ImportError, AttributeError, ...)
+            raise RenderError(f"offscreen rendering unavailable with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}: "
+                              f"{exc} (set MUJOCO_GL=egl or osmesa before Python imports mujoco; egl needs "
+                              f"libegl-mesa0, osmesa libosmesa6)") from exc
+        self._model = model
+        self._camera.trackbodyid = model.body(self._track_body).id
 
     def due(self, sim_time_s: float) -> bool:
         """Whether the next frame is due (check before building an MjData for maybe_capture)."""
@@ -59,6 +73,8 @@ class VideoRecorder:
         if not self.due(sim_time_s):
             return False
         self._next_s = sim_time_s + self.period_s
+        if model is not self._model:
+            self._use_model(model)
         self._renderer.update_scene(data, self._camera)
         self._frames.append(self._renderer.render().copy())
         return True
@@ -69,7 +85,9 @@ class VideoRecorder:
 
     def close(self) -> pathlib.Path | None:
         """Write the file (None if no frame was captured) and free the GL context."""
-        self._renderer.close()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
         if not self._frames:
             return None
         from PIL import Image

@@ -245,3 +245,18 @@ def test_bad_parameters_stop_the_node_with_one_clear_line(launcher, params, mess
     lines = [line for line in log.splitlines() if "configuration error" in line]
     assert len(lines) == 1 and message in lines[0], log
     assert "Traceback" not in log
+
+
+def test_offscreen_video_on_request(launcher, probe, tmp_path):
+    video = tmp_path / "sim.gif"
+    proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "video_path": str(video),
+                                                            "video_fps": 50.0})
+    _wait(lambda: probe.clock() > 0.2 or "no video" in proc.tail(50), 30.0, "0.2 s of sim time", launcher)
+    if "no video" in proc.tail(50):
+        pytest.skip(f"offscreen rendering unavailable here: {proc.tail(5)}")
+    assert launcher.stop(proc, timeout_s=30.0) == 0
+    assert f"video written to {video}" in proc.tail(20)
+    from PIL import Image
+
+    with Image.open(video) as image:
+        assert image.n_frames >= 10 and image.size == (320, 240)
