@@ -21,7 +21,7 @@ sim_node:
     odom_rate_hz: 50.0
     clock_rate_hz: 500.0
     episode_status_rate_hz: 10.0 # plus at once on a termination or reset
-    world_frame: world
+    world_frame: odom
     base_frame: base
     imu_frame: imu
     heightmap_frame: base_yaw

@@ -316,7 +316,7 @@ class SimNodeConfig:
     odom_rate_hz: float = 50.0
     clock_rate_hz: float = 500.0
     episode_status_rate_hz: float = 10.0
-    world_frame: str = "world"
+    world_frame: str = "odom"
     base_frame: str = "base"
     imu_frame: str = "imu"
     heightmap_frame: str = "base_yaw"

@@ -166,7 +166,7 @@ def test_sim_node_topics_rates_commands_and_services(launcher, probe, repo_root)
     assert math.isclose(sum(v * v for v in (imu.orientation.x, imu.orientation.y, imu.orientation.z,
                                             imu.orientation.w)), 1.0, rel_tol=1e-6)
     odom = probe.take("/odom")[-1]
-    assert odom.header.frame_id == "world" and odom.child_frame_id == "base"
+    assert odom.header.frame_id == "odom" and odom.child_frame_id == "base"
     body, foot = probe.take("/heightmap/body")[-1], probe.take("/heightmap/foot")[-1]
     assert body.header.frame_id == foot.header.frame_id == "base_yaw"
     assert body.region == HeightMap.REGION_BODY and foot.region == HeightMap.REGION_FOOT
