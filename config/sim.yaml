@@ -65,6 +65,7 @@ sim_node:
         forbidden_contact: true  # base, hips, thighs, calves touching the ground end the episode
         bounds_m: 0.0            # > 0: |x|, |y| from the start beyond this ends the episode (terrains: their edges)
         time_out_s: 0.0          # > 0: episode length limit
+        max_drop_below_start_m: 0.3  # base this far below the start ground (fell into a T5/T6 pit) -> fall
       sim2real:
         enabled: false           # sensor noise, action latency and domain randomisation, all off by default
         joint_pos_noise_rad: 0.01

@@ -87,7 +87,8 @@ class TerminationConfig:
     """Episode status rules shared by sim_node and anyone else using jumper_sim.physics.
 
     fall: base height above the terrain under it below min_base_height_m, or the body up-vector's world z below
-    min_up_z (Playground handstand: -0.25 ends an episode; 0.0 = lying on its side). forbidden contact: any contact
+    min_up_z (Playground handstand: -0.25 ends an episode; 0.0 = lying on its side), or the base more than
+    max_drop_below_start_m below the start ground (a robot that lands on its feet in a T5/T6 pit; 0 disables). forbidden contact: any contact
     group of CONTACT_GROUP_NAMES touching the ground, plus the feet not in allowed_feet. out of bounds: |x| or |y| of
     the base beyond bounds_m from the terrain centre (0 disables).
     """
@@ -99,8 +100,11 @@ class TerminationConfig:
     forbidden_contact: bool = True
     bounds_m: float = 0.0
     time_out_s: float = 0.0
+    max_drop_below_start_m: float = 0.3
 
     def __post_init__(self) -> None:
+        _require(self.max_drop_below_start_m >= 0.0, "max_drop_below_start_m",
+                 f"{self.max_drop_below_start_m} must be >= 0 (0 disables)")
         _require(self.time_out_s >= 0.0, "time_out_s", f"{self.time_out_s} must be >= 0 (0 disables)")
         _choice(self.stance_leg, "stance_leg", robot.LEG_NAMES)
         for leg in self.allowed_feet:

@@ -180,6 +180,7 @@ class RobotSim:
         self._reset_qpos = qpos
         self._start_time = float(self.sim.time_s[0])
         self._start_xy = qpos[:2].copy()
+        self._start_ground_z = float(self._ground_height(qpos[:2]))
         self._pending: collections.deque[tuple[float, JointTargets]] = collections.deque()
         if self.config.hold_start_pose:
             physics = self.config.physics
@@ -349,8 +350,11 @@ class RobotSim:
         termination, reason = Termination.NONE, ""
         touching = [g for g, flag in zip(robot.CONTACT_GROUP_NAMES, self._touch_groups) if flag]
         feet = [leg for leg, flag in zip(robot.LEG_NAMES, self._touch_feet) if flag and leg not in rules.allowed_feet]
+        drop = self._start_ground_z - float(pos[2])
         if height < rules.min_base_height_m or up_z < rules.min_up_z:
             termination, reason = Termination.FALL, f"base height {height:.3f} m, up z {up_z:.2f}"
+        elif rules.max_drop_below_start_m > 0.0 and drop > rules.max_drop_below_start_m:
+            termination, reason = Termination.FALL, f"base {drop:.2f} m below the start ground (in a pit)"
         elif rules.forbidden_contact and (touching or feet):
             termination, reason = Termination.FORBIDDEN_CONTACT, f"ground contact of {', '.join(touching + feet)}"
         elif self._out_of_bounds(pos[:2]):

@@ -208,3 +208,22 @@ def test_an_unstable_simulation_ends_the_episode_instead_of_crashing():
     assert np.isfinite(sim.sim.qpos).all() and np.abs(sim.sim.qvel).max() < 1e3
     sim.step(10)  # keeps running
     assert sim.status().termination == Termination.FALL
+
+
+def test_landing_on_the_feet_in_a_pit_is_a_fall():
+    sim = RobotSim(SimConfig(), kind="T5_gap", level=9, seed=0)
+    heights = sim.terrain.height_field
+    # find a pit cell along the track (well below the tops at z 0) and drop the robot in, standing
+    xs = np.arange(0.5, 6.0, 0.05)
+    ground = heights.sample(np.stack([xs, np.zeros_like(xs)], axis=-1))
+    x_pit = float(xs[np.argmin(ground)])
+    assert ground.min() < -0.5
+    sim.reset(start_pose=StartPose(0.0, 0.0))
+    sim.step()
+    assert sim.status().termination == Termination.NONE
+    moved = sim.sim.qpos
+    moved[0, 0] = x_pit
+    moved[0, 2] = float(heights.sample(np.array([x_pit, 0.0]))) + 0.27
+    sim.sim.set_state(np.array([0]), moved)
+    status = sim.status()
+    assert status.termination == Termination.FALL and "pit" in status.reason
