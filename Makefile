@@ -22,13 +22,10 @@ bootstrap:
 test: bootstrap
 	@scripts/run_tests.sh $(PYTEST_ARGS)
 
-# The integrator's closed-loop demo once it exists; until then a short real simulation of the Go2 model.
+# The closed loop: sim_node + controller + recorder as separate processes. Options: make demo DEMO_ARGS="--help"
+DEMO_ARGS ?=
 demo: bootstrap
-	@if [[ -f scripts/demo.py ]]; then \
-	  scripts/with_ros.sh python scripts/demo.py; \
-	else \
-	  scripts/with_ros.sh python scripts/demo_sim_check.py; \
-	fi
+	@scripts/with_ros.sh python scripts/demo.py $(DEMO_ARGS)
 
 bench: bootstrap
 	@scripts/run_bench.sh $(BENCH)

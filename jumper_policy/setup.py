@@ -49,6 +49,7 @@ setup(
         "console_scripts": [
             "controller = jumper_policy.node:main",
             "replay = jumper_policy.replay:main",
+            "recorder = jumper_policy.recorder:main",
         ],
     },
 )

@@ -1,0 +1,289 @@
+#!/usr/bin/env python3
+"""The closed loop as a user meets it: sim_node and controller as separate processes over real DDS.
+
+    make demo                                  # defaults: best shipped policy, its stage's default course
+    make demo DEMO_ARGS="--terrain T5_gap --level 3 --seed 7 --duration 20"
+    scripts/with_ros.sh python scripts/demo.py --help
+
+The robot goes PASSIVE -> STAND -> POLICY (controller autostart), a live line shows sim time, mode, distance to goal
+and falls; at the end a summary, a plot of base height / pitch / mode / contacts over time (PNG), an MCAP recording
+of every topic (Foxglove / `ros2 bag`), and, where offscreen rendering works, a video. Ctrl-C stops everything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+sys.path.insert(0, str(HERE))
+
+from jumper_launch import Launcher, LaunchError, wait_for  # noqa: E402
+
+MODE_NAMES = {0: "PASSIVE", 1: "STAND", 2: "POLICY", 3: "DAMPING"}
+TERMINATION_NAMES = {0: "none", 1: "fall", 2: "forbidden contact", 3: "out of bounds", 4: "goal reached",
+                     5: "time out"}
+# Where a policy of each stage is shown by default: its own skill's terrain.
+DEFAULT_COURSE = {0: ("plane", 0), 1: ("T1_balancing", 0), 2: ("T3_rough", 2), 3: ("T5_gap", 2)}
+
+
+def find_policy(explicit: str | None) -> Path:
+    if explicit:
+        path = Path(explicit)
+        if not path.is_file():
+            raise SystemExit(f"demo: policy {path} does not exist")
+        return path
+    root = REPO / "models" / "policies"
+    for stage in (3, 2, 1, 0):
+        path = root / f"stage{stage}" / "policy.onnx"
+        if path.is_file():
+            return path
+    raise SystemExit(f"demo: no exported policy under {root} (train one: jumper-train stage 0 --out runs/stage0)")
+
+
+def policy_stage(path: Path) -> int:
+    sys.path.insert(0, str(REPO / "jumper_policy"))
+    from jumper_policy.contract import read_from_onnx
+
+    return int(read_from_onnx(path).stage)
+
+
+@dataclass
+class Trace:
+    """What the monitor saw, in sim time."""
+
+    t: list[float] = field(default_factory=list)
+    base_z: list[float] = field(default_factory=list)
+    pitch_deg: list[float] = field(default_factory=list)
+    mode_t: list[float] = field(default_factory=list)
+    mode: list[int] = field(default_factory=list)
+    contact_t: list[float] = field(default_factory=list)
+    contacts: list[list[bool]] = field(default_factory=list)
+    trips: list[str] = field(default_factory=list)
+    terminations: list[tuple[float, int]] = field(default_factory=list)
+    distance_to_goal: float = math.nan
+    sim_time: float = 0.0
+    episode_index: int = -1
+    mode_now: int = -1
+    tick_compute_us: list[float] = field(default_factory=list)
+
+
+def _pitch_deg(qx: float, qy: float, qz: float, qw: float) -> float:
+    """Body pitch from the base quaternion: angle of the body x axis below the horizon (nose down > 0)."""
+    x_axis_z = 2.0 * (qx * qz - qw * qy)
+    return math.degrees(math.asin(max(-1.0, min(1.0, -x_axis_z))))
+
+
+def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threading.Event) -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(domain_id)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import qos_profile_sensor_data
+
+    from jumper_msgs.msg import ControllerStatus, EpisodeStatus
+    from nav_msgs.msg import Odometry
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("demo_monitor", context=context)
+
+    def on_odom(msg: Odometry) -> None:
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        q = msg.pose.pose.orientation
+        trace.t.append(t)
+        trace.base_z.append(msg.pose.pose.position.z)
+        trace.pitch_deg.append(_pitch_deg(q.x, q.y, q.z, q.w))
+
+    def on_episode(msg: EpisodeStatus) -> None:
+        trace.sim_time = msg.sim_time
+        trace.distance_to_goal = msg.distance_to_goal
+        trace.episode_index = msg.episode_index
+        contacts = getattr(msg, "foot_contact", None)
+        if contacts is not None and len(contacts) == 4:
+            trace.contact_t.append(msg.sim_time)
+            trace.contacts.append([bool(c) for c in contacts])
+        if msg.termination and (not trace.terminations or trace.terminations[-1][0] != msg.sim_time):
+            trace.terminations.append((msg.sim_time, msg.termination))
+
+    def on_status(msg: ControllerStatus) -> None:
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        if msg.mode != trace.mode_now:
+            trace.mode_t.append(t)
+            trace.mode.append(msg.mode)
+            trace.mode_now = msg.mode
+        if msg.last_trip_reason and (not trace.trips or trace.trips[-1] != msg.last_trip_reason):
+            trace.trips.append(msg.last_trip_reason)
+        if msg.mode == 2:
+            trace.tick_compute_us.append(msg.tick_compute_us)
+
+    node.create_subscription(Odometry, "/odom", on_odom, qos_profile_sensor_data)
+    node.create_subscription(EpisodeStatus, "/episode_status", on_episode, 10)
+    node.create_subscription(ControllerStatus, "/controller_status", on_status, 10)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    ready.set()
+    try:
+        while not stop.is_set() and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def plot(trace: Trace, path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    axes[0].plot(trace.t, trace.base_z)
+    axes[0].set_ylabel("base z [m]")
+    axes[1].plot(trace.t, trace.pitch_deg)
+    axes[1].set_ylabel("pitch [deg]\n(nose down +)")
+    if trace.mode_t:
+        end = trace.t[-1] if trace.t else trace.mode_t[-1]
+        axes[2].step(trace.mode_t + [end], trace.mode + [trace.mode[-1]], where="post")
+    axes[2].set_yticks(list(MODE_NAMES), list(MODE_NAMES.values()))
+    axes[2].set_ylabel("mode")
+    if trace.contacts:
+        for i, leg in enumerate(("FR", "FL", "RR", "RL")):
+            on = [i + 0.8 * c[i] for c in trace.contacts]
+            axes[3].step(trace.contact_t, on, where="post", label=leg)
+        axes[3].set_yticks([0, 1, 2, 3], ["FR", "FL", "RR", "RL"])
+        axes[3].set_ylabel("foot contact")
+    else:
+        axes[3].text(0.5, 0.5, "no contact data in EpisodeStatus", ha="center", transform=axes[3].transAxes)
+    for t, kind in trace.terminations:
+        for ax in axes:
+            ax.axvline(t, color="red", alpha=0.4)
+        axes[0].annotate(TERMINATION_NAMES.get(kind, str(kind)), (t, axes[0].get_ylim()[1]), color="red",
+                         fontsize=8, va="top")
+    axes[-1].set_xlabel("sim time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", help="policy ONNX (default: highest stage under models/policies/)")
+    parser.add_argument("--terrain", help="terrain kind (default: the policy stage's own course)")
+    parser.add_argument("--level", type=int, help="terrain level 0..9")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--duration", type=float, default=15.0, help="sim seconds to run (default 15)")
+    parser.add_argument("--out", default=str(REPO / "demo_out"), help="output folder (default demo_out/)")
+    parser.add_argument("--video", choices=("auto", "on", "off"), default="auto",
+                        help="offscreen video: auto = when an EGL display is available")
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
+    parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit in s")
+    args = parser.parse_args(argv)
+
+    policy = find_policy(args.policy)
+    stage = policy_stage(policy)
+    terrain, level = DEFAULT_COURSE.get(stage, ("plane", 0))
+    terrain = args.terrain or terrain
+    level = level if args.level is None else args.level
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    domain_id = args.domain_id if args.domain_id is not None else 100 + os.getpid() % 100
+    video = out / "demo.gif"
+    want_video = args.video == "on" or (args.video == "auto" and _egl_available())
+    print(f"demo: policy {policy} (stage {stage}) on {terrain} level {level} seed {args.seed}, "
+          f"{args.duration:.0f} s, ROS_DOMAIN_ID {domain_id}, output {out}/", flush=True)
+
+    trace = Trace()
+    stop = threading.Event()
+    interrupted = threading.Event()
+
+    def on_signal(signum, frame):
+        interrupted.set()
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    launcher = Launcher(domain_id=domain_id, log_dir=out / "logs")
+    wall_start = time.monotonic()
+    try:
+        sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime"}
+        if want_video:
+            sim_params["video_path"] = str(video)
+        launcher.start("jumper_sim", "sim_node", params_file=REPO / "config" / "sim.yaml", params=sim_params)
+        launcher.start("jumper_policy", "controller", params_file=REPO / "config" / "controller.yaml",
+                       params={"policy_path": str(policy), "autostart": True})
+        launcher.start("jumper_policy", "recorder", params={"output": str(out / "demo.mcap")})
+        ready = threading.Event()
+        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready), daemon=True)
+        mon.start()
+        ready.wait(10.0)
+        wait_for(lambda: trace.sim_time > 0.0 or interrupted.is_set(), 60.0, what="the first EpisodeStatus")
+        last_print = 0.0
+        while not stop.is_set():
+            launcher.check_alive()
+            if time.monotonic() - wall_start > args.timeout:
+                print("\ndemo: wall-clock limit reached", flush=True)
+                break
+            if trace.sim_time >= args.duration or trace.terminations:
+                break
+            if time.monotonic() - last_print > 0.5:
+                last_print = time.monotonic()
+                dist = "-" if math.isnan(trace.distance_to_goal) else f"{trace.distance_to_goal:5.2f} m"
+                z = f"{trace.base_z[-1]:.2f}" if trace.base_z else "-"
+                print(f"\r  t {trace.sim_time:6.2f} s | mode {MODE_NAMES.get(trace.mode_now, '?'):8s} | "
+                      f"base z {z} m | goal {dist} | trips {len(trace.trips)}   ", end="", flush=True)
+            time.sleep(0.05)
+        print(flush=True)
+    except (LaunchError, TimeoutError) as exc:
+        print(f"\ndemo: {exc}", file=sys.stderr)
+        for proc in launcher.processes:
+            print(f"--- {proc.name} log tail ---\n{proc.tail(15)}", file=sys.stderr)
+        launcher.stop_all(timeout_s=40.0)
+        stop.set()
+        return 1
+    finally:
+        stop.set()
+        # sim_node writes the video on its way out: give it the time that takes
+        launcher.stop_all(timeout_s=90.0 if want_video else 10.0)
+
+    reached = any(kind == 4 for _, kind in trace.terminations)
+    falls = sum(1 for _, kind in trace.terminations if kind in (1, 2, 3))
+    summary = {
+        "policy": str(policy), "stage": stage, "terrain": terrain, "level": level, "seed": args.seed,
+        "sim_time_s": round(trace.sim_time, 3), "wall_time_s": round(time.monotonic() - wall_start, 1),
+        "goal_reached": reached, "falls": falls,
+        "termination": TERMINATION_NAMES.get(trace.terminations[-1][1]) if trace.terminations else "none",
+        "final_distance_to_goal_m": None if math.isnan(trace.distance_to_goal) else round(trace.distance_to_goal, 3),
+        "modes_seen": [MODE_NAMES.get(m, str(m)) for m in trace.mode], "safety_trips": trace.trips,
+        "interrupted": interrupted.is_set(),
+    }
+    plot(trace, out / "demo.png", f"stage {stage} policy on {terrain} level {level}")
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    print("demo summary")
+    for key, value in summary.items():
+        print(f"  {key:26s} {value}")
+    print(f"  files: {out / 'demo.png'}, {out / 'demo.mcap'}" + (f", {video}" if video.exists() else "")
+          + f", {out / 'summary.json'}, logs in {out / 'logs'}/")
+    return 130 if interrupted.is_set() else 0
+
+
+def _egl_available() -> bool:
+    import ctypes.util
+
+    return ctypes.util.find_library("EGL") is not None
+
+
+if __name__ == "__main__":
+    sys.exit(main())
