@@ -45,12 +45,6 @@ def _load_cfg(args, stage: int):
     return with_overrides(cfg, n_envs=args.envs, iterations=args.iterations, seed=args.seed, baseline=args.baseline)
 
 
-def _threads(cfg) -> None:
-    import torch
-
-    torch.set_num_threads(max(1, cfg.env.n_threads))
-
-
 def cmd_stage(args) -> int:
     from .checkpoint import load_checkpoint
     from .config import train_config_from_dict, with_overrides
@@ -64,7 +58,6 @@ def cmd_stage(args) -> int:
             raise SystemExit("error: --envs/--seed cannot change on --resume (the saved env state fixes them)")
     else:
         cfg = _load_cfg(args, args.stage)
-    _threads(cfg)
     runner = Runner(cfg, args.out, guide=args.guide, resume=args.resume, progress=not args.no_progress)
     ckpt = runner.learn()
     if runner.iteration >= cfg.iterations:
@@ -83,7 +76,6 @@ def cmd_pipeline(args) -> int:
         stage_args = argparse.Namespace(config=None, envs=args.envs, iterations=args.iterations, seed=args.seed,
                                         baseline=None)
         cfg = _load_cfg(stage_args, stage)
-        _threads(cfg)
         out = args.out / f"stage{stage}"
         runner = Runner(cfg, out, guide=guide if stage > 0 else None, progress=not args.no_progress)
         ckpt = runner.learn()

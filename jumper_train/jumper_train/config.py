@@ -157,6 +157,10 @@ class TrainConfig:
     network: NetworkConfig = NetworkConfig()
     jumpstart: JumpStartConfig = JumpStartConfig()
     checkpoint_every_s: float = 300.0
+    # torch intra-op threads for inference and the PPO update. 1 by default: on 2 shared cores OpenMP threads that
+    # spin between ops fight MuJoCo's worker threads and other processes; measured 2.6 s per stage-0 update with
+    # 1 thread vs 10.6 s with 2 while a second process was running (bench/RESULTS.md).
+    torch_threads: int = 1
     baseline: str = "jumper"  # jumper | scratch | pretrained | dense | dense-pretrained (see cli --help)
     dense_rewards: tuple[TermConfig, ...] = ()  # added to env.rewards by the dense baselines
 

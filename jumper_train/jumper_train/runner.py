@@ -38,6 +38,7 @@ class Runner:
         self.out_dir = pathlib.Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.progress = progress
+        torch.set_num_threads(max(1, cfg.torch_threads))
         torch.manual_seed(cfg.seed)
         env_cfg = cfg.env
         if cfg.baseline in ("dense", "dense-pretrained"):
