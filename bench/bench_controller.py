@@ -156,6 +156,24 @@ class SensorFeed:
             k += 1
 
 
+def lease_domain():
+    """A ROS domain id no test run or other benchmark holds (the lock files tests/conftest.py uses), ids 1..100:
+    FastDDS ports of higher ids run into Linux's ephemeral port range."""
+    import fcntl
+
+    lock_dir = pathlib.Path(tempfile.gettempdir()) / "jumper_ros_domains"
+    lock_dir.mkdir(parents=True, exist_ok=True)
+    for domain in range(1, 101):
+        handle = open(lock_dir / f"{domain}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        return domain, handle
+    raise RuntimeError("every ROS domain id 1..100 is held")
+
+
 def pct(values, q):
     return float(np.percentile(np.asarray(values), q))
 
@@ -202,9 +220,9 @@ def bench_tick(policy_path: pathlib.Path, n_ticks: int) -> list[tuple[str, str, 
             raise RuntimeError(f"left POLICY during the measurement: {core.modes.damping_reason}")
     for _ in range(n_ticks):  # the parts, measured apart
         t0 = time.perf_counter()
-        obs = core.builder.build(core.observation_inputs(), core.history)
+        core.builder.build(core.observation_inputs(), core.history, out=core.policy.obs_buffer)
         t1 = time.perf_counter()
-        core.policy.act(obs)
+        core.policy.act_buffered()
         t2 = time.perf_counter()
         node.cmd_pub.publish(node._cmd)
         t3 = time.perf_counter()
@@ -215,19 +233,20 @@ def bench_tick(policy_path: pathlib.Path, n_ticks: int) -> list[tuple[str, str, 
     rclpy.try_shutdown()
     rows = []
     for name, xs in (("tick: obs + inference + limits + publish", tick), ("  observation build", obs_t),
-                     ("  onnxruntime inference (1 thread)", inf_t), ("  JointCommand publish", pub_t)):
+                     ("  onnxruntime inference (1 thread, bound buffers)", inf_t), ("  JointCommand publish", pub_t)):
         us = np.asarray(xs) * 1e6
         rows.append((name, f"{np.median(us):.1f} us", f"{pct(us, 99):.1f} us", f"min {us.min():.1f} us, {len(us)} ticks"))
     return rows
 
 
-def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> list[tuple[str, str, str, str]]:
+def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float, priority: int = 0
+                        ) -> list[tuple[str, str, str, str]]:
     import rclpy
     from jumper_launch import Launcher
     from jumper_msgs.msg import ControllerStatus, JointCommand
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-    domain = 150 + os.getpid() % 50
+    domain, lease = lease_domain()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     rclpy.init()
@@ -249,7 +268,8 @@ def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> 
     feed.start()
     with tempfile.TemporaryDirectory() as logs, Launcher(domain_id=domain, log_dir=pathlib.Path(logs)) as launcher:
         proc = launcher.start("jumper_policy", "controller", params={
-            "policy_path": str(policy_path), "autostart": True, "stand_duration_s": 0.3})
+            "policy_path": str(policy_path), "autostart": True, "stand_duration_s": 0.3,
+            "realtime_priority": priority})
         t_end = time.monotonic() + 30.0
         while (not status or status[-1] != 2) and time.monotonic() < t_end:
             time.sleep(0.05)
@@ -263,6 +283,7 @@ def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> 
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
+    lease.close()
     if not ok:
         raise RuntimeError(f"controller left POLICY during the measurement: {trips[-1]}")
     rx = np.array([w[0] for w in window])
@@ -274,7 +295,8 @@ def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> 
     transport = (rx - stamp) * 1e3
     periods = np.diff(stamp) * 1e3
     period = contract.control_period_s * 1e3
-    return [
+    sched = f"SCHED_FIFO {priority}" if priority else "normal scheduling"
+    rows = [
         ("command transport (stamp -> receipt)", f"{np.median(transport):.2f} ms", f"{pct(transport, 99):.2f} ms",
          f"{len(window)} commands over {seconds:.0f} s"),
         ("sensor stamp -> command receipt", f"{np.median(s2c):.2f} ms", f"{pct(s2c, 99):.2f} ms",
@@ -282,6 +304,7 @@ def bench_cross_process(policy_path: pathlib.Path, contract, seconds: float) -> 
         (f"command period (target {period:.1f} ms)", f"{np.median(periods):.3f} ms", f"{pct(periods, 99):.3f} ms",
          f"std {np.std(periods):.3f} ms, rate {len(window) / seconds:.1f} Hz"),
     ]
+    return [(f"{name}, {sched}", a, b, c) for name, a, b, c in rows]
 
 
 def main() -> None:
@@ -296,6 +319,7 @@ def main() -> None:
         path, contract, which = pick_policy(pathlib.Path(tmp))
         rows = bench_tick(path, args.ticks)
         rows += bench_cross_process(path, contract, args.seconds)
+        rows += bench_cross_process(path, contract, args.seconds, priority=50)
 
     median_tick = float(rows[0][1].split()[0])
     verdict = "meets" if median_tick <= TARGET_TICK_US else "MISSES"

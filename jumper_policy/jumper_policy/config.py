@@ -64,6 +64,7 @@ class ControllerConfig:
     stance_leg: str = "FL"
     rearm_on_new_episode: bool = False  # simulation only: a new sim episode counts as the reset out of DAMPING
     cmd_vel_limits: tuple[float, float, float] = (1.0, 0.5, 1.0)  # |vx| m/s, |vy| m/s, |wz| rad/s
+    realtime_priority: int = 0  # 1..99: SCHED_FIFO for the control thread (needs CAP_SYS_NICE); 0: normal
     robot: RobotConfig = field(default_factory=RobotConfig)
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
     topics: TopicConfig = field(default_factory=TopicConfig)
@@ -77,6 +78,8 @@ class ControllerConfig:
             raise ValueError("control_period_s must be >= 0")
         if self.stand_duration_s <= 0.0 or self.status_period_s <= 0.0:
             raise ValueError("stand_duration_s and status_period_s must be > 0")
+        if not 0 <= self.realtime_priority <= 99:
+            raise ValueError(f"realtime_priority must be 0..99, got {self.realtime_priority}")
         if len(self.cmd_vel_limits) != 3:
             raise ValueError("cmd_vel_limits needs 3 entries (vx, vy, wz)")
 

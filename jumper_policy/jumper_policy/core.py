@@ -107,6 +107,7 @@ class _Latest:
     ang_vel_b: np.ndarray | None = None
     height_body: np.ndarray | None = None
     height_foot: np.ndarray | None = None
+    base_height_map_m: float | None = None  # base height above the terrain from the body heightmap
     base_pos_w: np.ndarray | None = None
     base_quat_odom: np.ndarray | None = None
     lin_vel_b: np.ndarray | None = None
@@ -211,6 +212,11 @@ class ControllerCore:
         except InputRejected as exc:
             return self._reject(region, exc)
         setattr(self.latest, region, values)
+        if region == "height_body":
+            # values are terrain - base; the median ignores a gap or a step under part of the grid. Computed here,
+            # at the heightmap rate, rather than every control tick.
+            k = values.size // 2
+            self.latest.base_height_map_m = float(-np.partition(values, k)[k])
         self.latest.rx_s[region] = now_s
         return None
 
@@ -315,9 +321,7 @@ class ControllerCore:
 
     def _base_height(self) -> float | None:
         if self.latest.height_body is not None and "height_body" in self.needed:
-            h = self.latest.height_body  # values are terrain - base; the median ignores a gap or a step in the grid
-            k = h.size // 2
-            return float(-np.partition(h, k)[k])
+            return self.latest.base_height_map_m
         t = self.latest.rx_s.get("odom")
         if t is not None and self.latest.base_pos_w is not None and self._last_now - t <= self.config.supervisor.stale_odom_s:
             return float(self.latest.base_pos_w[2])  # flat-ground stages: fresh odometry z is the height
@@ -348,11 +352,12 @@ class ControllerCore:
 
     def _policy_command(self, now_s: float, result: TickResult) -> Command:
         c = self.policy.contract
-        obs = self.builder.build(self.observation_inputs(), self.history)
+        # written straight into the runner's bound input buffer: no copy between builder and onnxruntime
+        obs = self.builder.build(self.observation_inputs(), self.history, out=self.policy.obs_buffer)
         trip = self.supervisor.check_finite("observation", obs)
         if trip:
             return self._trip(trip, now_s, result)
-        action = self.policy.act(obs)[0]
+        action = self.policy.act_buffered()
         trip = self.supervisor.check_finite("action", action)
         if trip:
             return self._trip(trip, now_s, result)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import array
 import json
+import os
 import pathlib
 import threading
 import time
@@ -245,10 +246,21 @@ class ControllerNode(Node):
             if now < start - 1e-9:
                 return False
             # wall sleep of the remaining sim time: right when the sim runs in real time, re-checked when slower
-            time.sleep(min(max(deadline_s - now, 2e-4), 0.005))
+            time.sleep(min(max(deadline_s - now, 2e-4), 0.002))
         return False
 
+    def _set_priority(self) -> None:
+        prio = self.config.realtime_priority
+        if prio <= 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # 0: this (the control) thread
+            self.get_logger().info(f"control thread runs SCHED_FIFO priority {prio}")
+        except (OSError, AttributeError) as exc:
+            self.get_logger().warning(f"realtime_priority {prio} not granted ({exc}); normal scheduling")
+
     def _loop(self) -> None:
+        self._set_priority()
         period = self.core.control_period_s
         if self._sim_time:
             deadline = self._now_s() + period
@@ -279,12 +291,13 @@ class ControllerNode(Node):
                 deadline = wall_now + period
 
     def _tick(self) -> None:
-        now = self._now_s()
+        stamp = self.get_clock().now()  # one clock read: the tick's time and the command's stamp
+        now = stamp.nanoseconds * 1e-9
         with self._lock:
             result = self.core.tick(now)
         cmd = result.command
         msg = self._cmd
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = stamp.to_msg()
         msg.position = cmd.position.tolist()  # lists convert faster than array.array(ndarray) here
         msg.velocity = cmd.velocity.tolist()
         msg.kp = cmd.kp.tolist()

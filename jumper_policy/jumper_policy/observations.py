@@ -19,7 +19,7 @@ class ObservationConfigError(ValueError):
     """Observation terms that cannot be built (unknown names or parameters, wrong sizes, missing grids)."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: built every control tick, and a frozen __init__ costs several us
 class ObservationInputs:
     """Raw state, batched over N robots; joint arrays in contract joint order; quaternion w, x, y, z.
 
@@ -130,12 +130,14 @@ def projected_gravity_one(quat_wxyz) -> tuple[float, float, float]:
 
 @register_term("projected_gravity", "base_quat_wxyz", lambda ctx: 3, input_width=4)
 def _projected_gravity(q: np.ndarray, ctx: TermContext, params: Mapping[str, float]) -> np.ndarray:
+    if q.shape[0] == 1:  # the controller: the same double-precision operations in plain floats, without ~10 array ops
+        return (projected_gravity_one(q[0]),)
     return projected_gravity(q)
 
 
 def _height(v: np.ndarray, ctx: TermContext, params: Mapping[str, float]) -> np.ndarray:
-    # v = terrain - base (m); IsaacLab's scan is base - terrain - offset, clipped by the term's clip.
-    return -v - params["offset_m"]
+    # v = terrain - base (m); IsaacLab's scan is base - terrain - offset = (-offset) - v, clipped by the term's clip.
+    return np.subtract(-params["offset_m"], v)
 
 
 register_term(
@@ -308,15 +310,23 @@ class ObservationBuilder:
             values.append(v)
         return values
 
-    def build(self, inputs: ObservationInputs, history: ObservationHistory | None = None) -> np.ndarray:
-        """The observation, (N, obs_dim) float32. Terms with history > 1 need the caller's ObservationHistory."""
+    def build(
+        self, inputs: ObservationInputs, history: ObservationHistory | None = None, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The observation, (N, obs_dim) float32. Terms with history > 1 need the caller's ObservationHistory.
+
+        out: an (N, obs_dim) float32 array to write into (the policy runner's bound input buffer).
+        """
         if self.needs_history:
             if history is None:
                 raise ValueError("some observation terms have history > 1: pass an ObservationHistory")
-            return np.concatenate(history.push(self.term_values(inputs)), axis=1)
+            obs = np.concatenate(history.push(self.term_values(inputs)), axis=1)
+            if out is None:
+                return obs
+            out[...] = obs
+            return out
         # no history to keep: write every term straight into its columns (the controller's per-tick path)
-        out = None
-        n = None
+        n = None if out is None else out.shape[0]
         ctx = self.ctx
         for field_name, width, compute, params, start, stop, scale, clip, r in self._plan:
             raw = getattr(inputs, field_name)

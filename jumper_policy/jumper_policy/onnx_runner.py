@@ -82,12 +82,24 @@ class OnnxPolicy:
             raise PolicyLoadError(self.path, problems)
         self.obs_dim = self.contract.obs_dim
         self.n_joints = self.contract.n_joints
+        # The controller's per-tick path: fixed (1, D) -> (1, J) buffers bound once, so a tick skips the
+        # per-call input/output marshalling of session.run (about 5 us of ~22 here).
+        self.obs_buffer = np.zeros((1, self.obs_dim), dtype=np.float32)
+        self._action_buffer = np.zeros((1, self.n_joints), dtype=np.float32)
+        self._binding = self._session.io_binding()
+        self._binding.bind_ortvalue_input(INPUT_NAME, ort.OrtValue.ortvalue_from_numpy(self.obs_buffer))
+        self._binding.bind_ortvalue_output(OUTPUT_NAME, ort.OrtValue.ortvalue_from_numpy(self._action_buffer))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.ascontiguousarray(obs, dtype=np.float32)
         if obs.ndim != 2 or obs.shape[1] != self.obs_dim:
             raise ValueError(f"observation has shape {obs.shape}, policy takes (N, {self.obs_dim})")
         return self._session.run([OUTPUT_NAME], {INPUT_NAME: obs})[0]
+
+    def act_buffered(self) -> np.ndarray:
+        """Run on whatever was written into obs_buffer (1, D); returns a copy of the (J,) action."""
+        self._session.run_with_iobinding(self._binding)
+        return self._action_buffer[0].copy()
 
 
 def load_policy(path: str | pathlib.Path, expected: Mapping[str, Any] | None = None) -> OnnxPolicy:

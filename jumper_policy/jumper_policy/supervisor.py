@@ -164,8 +164,11 @@ class Supervisor:
         target = np.minimum(np.maximum(q_target, lim.lower_rad), lim.upper_rad)
         n_pos = int(np.count_nonzero(target != q_target))
         tau = kp * (target - q) - kd * dq
-        over = (np.abs(tau) > lim.torque_nm) & (kp > 0.0)
-        n_tau = int(np.count_nonzero(over))
+        over = np.abs(tau) > lim.torque_nm
+        n_tau = 0
+        if over.any():  # rare: keep the common case to a few array operations
+            over &= kp > 0.0
+            n_tau = int(np.count_nonzero(over))
         if n_tau:
             tau_ok = np.minimum(np.maximum(tau, -lim.torque_nm), lim.torque_nm)
             target = np.where(over, q + (tau_ok + kd * dq) / np.where(kp > 0.0, kp, 1.0), target)
