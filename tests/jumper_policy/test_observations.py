@@ -164,3 +164,11 @@ def test_projected_gravity_one_equals_batched():
     q = np.random.default_rng(5).normal(size=(10, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     assert np.allclose([projected_gravity_one(x) for x in q], projected_gravity(q), atol=1e-15)
+
+
+def test_build_into_a_given_buffer(contract):
+    builder = ObservationBuilder.from_contract(contract)
+    inp = _random_inputs(np.random.default_rng(6), 1, contract)
+    buf = np.full((1, contract.obs_dim), np.nan, dtype=np.float32)
+    out = builder.build(inp, out=buf)
+    assert out is buf and np.array_equal(buf, builder.build(inp))

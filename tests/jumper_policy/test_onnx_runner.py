@@ -76,3 +76,16 @@ def test_bad_contract_json_in_metadata(tmp_path, contract, linear_policy_writer)
     onnx.save(model, str(path))
     with pytest.raises(PolicyLoadError, match="version 7 is not supported"):
         OnnxPolicy(path)
+
+
+def test_buffered_single_robot_path_equals_run(tmp_path, contract, linear_policy_writer):
+    path = tmp_path / "p.onnx"
+    w, b = linear_policy_writer(path, contract)
+    policy = OnnxPolicy(path)
+    rng = np.random.default_rng(2)
+    for _ in range(3):
+        obs = rng.normal(size=(1, contract.obs_dim)).astype(np.float32)
+        policy.obs_buffer[...] = obs
+        a = policy.act_buffered()
+        assert a.shape == (12,) and np.array_equal(a, policy.act(obs)[0])
+        assert np.allclose(a, np.tanh(obs @ w + b)[0], atol=1e-5)
