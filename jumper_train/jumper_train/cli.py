@@ -63,8 +63,22 @@ def cmd_stage(args) -> int:
     if runner.iteration >= cfg.iterations:
         onnx_path = export_run(ckpt, args.out / "policy.onnx")
         print(f"exported {onnx_path} (verified against torch)")
+        _video(onnx_path, args.out / "policy.gif")
     print(f"checkpoint {ckpt} at iteration {runner.iteration}")
     return 0
+
+
+def _video(policy: pathlib.Path, path: pathlib.Path) -> None:
+    """A short video of the trained policy when offscreen rendering works; a note otherwise."""
+    from jumper_sim.render import RenderError
+
+    from .eval import record_video
+
+    try:
+        written = record_video(policy, path)
+        print(f"video {written}")
+    except RenderError as exc:
+        print(f"no video: {exc}")
 
 
 def cmd_pipeline(args) -> int:
@@ -84,6 +98,7 @@ def cmd_pipeline(args) -> int:
                   f"jumper-train stage {stage} --resume {ckpt} --out {out}")
             return 1
         guide = str(export_run(ckpt, out / "policy.onnx"))
+        _video(pathlib.Path(guide), out / "policy.gif")
         print(f"stage {stage} done: {guide}")
     return 0
 
@@ -102,12 +117,19 @@ def cmd_eval(args) -> int:
     result = evaluate(args.policy, terrain=args.terrain, level=args.level, episodes=args.episodes,
                       config=args.config, seed=args.seed, n_envs=args.envs)
     json_path, md_path = write_report(result, args.out)
+    if args.video:
+        _video(pathlib.Path(args.policy), md_path.with_suffix(".gif"))
     print(md_path.read_text())
     print(f"wrote {json_path} and {md_path}")
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
+    import os
+
+    # MuJoCo picks its GL backend at import: headless machines need EGL for the optional videos
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")
     parser = argparse.ArgumentParser(prog="jumper-train", formatter_class=argparse.RawDescriptionHelpFormatter,
                                      description=__doc__ + "\n\nstages: 0 handstand prior, 1 monopedal flat "
                                      "(T1/T2), 2 + heightmaps (T3/T4), 3 goal reaching (T5/T6)")
@@ -136,6 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--envs", type=int, default=None, help="parallel envs (default min(episodes, 64))")
     p.add_argument("--seed", type=int, default=10_000, help="held-out seed (training uses small seeds)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"))
+    p.add_argument("--video", action="store_true", help="also write a 5 s GIF of one episode")
 
     args = parser.parse_args(argv)
     handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval}

@@ -128,3 +128,33 @@ def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[p
                                     and not math.isfinite(x) else x))
     md_path.write_text(markdown(result))
     return json_path, md_path
+
+
+def record_video(policy: str | pathlib.Path, path: str | pathlib.Path, seconds: float = 5.0,
+                 terrain: str = "flat", level: int = 0, seed: int = 10_000) -> pathlib.Path | None:
+    """A short GIF/WebP of one robot run by the exported policy (jumper_sim.render; needs MUJOCO_GL=egl)."""
+    import onnxruntime as ort
+
+    from jumper_sim.render import VideoRecorder
+
+    from .env import JumperEnv
+
+    policy = pathlib.Path(policy)
+    contract = read_from_onnx(policy)
+    cfg = load_train_config(CONFIG_DIR / f"stage{contract.stage}.yaml")
+    env_cfg = dataclasses.replace(
+        cfg.env, n_envs=1, n_threads=1,
+        terrain=dataclasses.replace(cfg.env.terrain, kinds=() if terrain == "flat" else (terrain,), seed=seed),
+        curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
+        init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
+    env = JumperEnv(env_cfg, contract.stage, seed)
+    env.curriculum.levels[:] = level
+    obs, _ = env.reset()
+    session = ort.InferenceSession(str(policy), providers=["CPUExecutionProvider"])
+    recorder = VideoRecorder(env.backend.model, path, fps=25.0)
+    for k in range(int(round(seconds / env.dt))):
+        t = k * env.dt
+        if recorder.due(t):
+            recorder.maybe_capture(env.backend.model, env.backend.get_data(0), t)
+        obs = env.step(session.run(["actions"], {"obs": obs.astype(np.float32)})[0]).obs
+    return recorder.close()
