@@ -191,6 +191,21 @@ def test_rate_autostart_and_damping_when_sensors_stop(launcher, robot, tmp_path,
     assert not reply.success and "latched" in reply.message
     reply = robot.call_set_mode("reset")
     assert reply.success, reply.message
+    robot.wait(lambda: robot.mode() == ControllerStatus.MODE_POLICY, 10.0, "autostart back to POLICY after reset")
+
+    # any node can latch the e-stop (std_msgs/Bool, transient local); false does not release it
+    from rclpy.qos import DurabilityPolicy
+    from std_msgs.msg import Bool
+
+    estop = robot.node.create_publisher(Bool, "/estop", QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    estop.publish(Bool(data=True))
+    robot.wait(lambda: robot.mode() == ControllerStatus.MODE_DAMPING, 5.0, "DAMPING after /estop")
+    assert "e-stop" in robot.status[-1].last_trip_reason
+    estop.publish(Bool(data=False))
+    time.sleep(0.3)
+    assert robot.mode() == ControllerStatus.MODE_DAMPING
+    assert max(robot.commands[-1][1].kp) == 0.0
     launcher.check_alive()
 
 
