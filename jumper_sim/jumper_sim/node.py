@@ -100,6 +100,7 @@ class SimNode(Node):
         self._steps_requested = 0
         self._last_command_clock: float | None = None
         self._command_seq = 0
+        self._boundary_seq = 0
         self._damping = False
         self._reject_log = _Throttle()
         self._last_termination = Termination.NONE
@@ -303,11 +304,12 @@ class SimNode(Node):
                 self._wait_for_command()
 
     def _wait_for_command(self) -> None:
-        """Lockstep: after each period, wait (bounded) for a command newer than the clock at the period start."""
+        """Lockstep: at a period boundary, wait (bounded) for a command that arrived after the boundary's /clock
+        went out, i.e. one computed from the state at the boundary."""
         with self._lock:
             if self._last_command_clock is None:  # no controller (yet): run free
                 return
-            seq = self._command_seq
+            seq = self._boundary_seq
             self._command_arrived.wait_for(lambda: self._command_seq != seq or not self._running,
                                            timeout=self.config.lockstep_timeout_s)
 
@@ -324,6 +326,9 @@ class SimNode(Node):
         self._step_index += 1
         k = self._step_index
         stamp = _stamp(self._clock_s)
+        if self._lockstep_steps and k % self._lockstep_steps == 0:
+            # before /clock goes out: a fast controller's answer must count even if it beats the wait
+            self._boundary_seq = self._command_seq
         if k % self._every["clock"] == 0:
             self._clock_msg.clock = stamp
             self.clock_pub.publish(self._clock_msg)

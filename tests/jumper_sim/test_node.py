@@ -247,6 +247,25 @@ def test_bad_parameters_stop_the_node_with_one_clear_line(launcher, params, mess
     assert "Traceback" not in log
 
 
+def test_lockstep_period_waits_for_each_command(launcher, probe):
+    period = 0.02
+    proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
+                                                            "lockstep_timeout_s": 30.0, "command_timeout_s": 10.0})
+    _wait(lambda: probe.clock() > 0.5, 20.0, "free running before the first command", launcher)
+    held = []
+    for _ in range(4):
+        probe.command()
+        time.sleep(0.5)  # a slow controller: without lockstep the sim would run ~3 s of sim time meanwhile
+        held.append(probe.clock())
+        assert held[-1] == pytest.approx(round(held[-1] / period) * period, abs=1e-9), "stopped off a boundary"
+        time.sleep(0.3)
+        assert probe.clock() == held[-1], "the sim ran on without a new command"
+    # after the first stop, every command releases exactly one period
+    np.testing.assert_allclose(np.diff(held), period, atol=1e-9)
+    launcher.check_alive()
+    assert "damping" not in proc.tail(50)
+
+
 def test_offscreen_video_on_request(launcher, probe, tmp_path):
     video = tmp_path / "sim.gif"
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "video_path": str(video),
