@@ -148,12 +148,13 @@ class RobotSim:
 
     def reset(self, kind: str | None = None, level: int | None = None, seed: int = 0,
               start_pose: StartPose | None = None) -> str:
-        """New episode; kind None/"" keeps the current kind and level. Returns a one-line summary.
+        """New episode; kind None/"" keeps the current kind and level (ResetSim's rule), level None means 0.
+        Returns a one-line summary.
 
         Raises ValueError (unknown kind, bad level, start pose off the terrain) and keeps the old episode then.
         """
         if not kind:
-            kind, level = self.kind, self.level if level is None else level
+            kind, level = self.kind, self.level
         level = 0 if level is None else level
         key = (kind, int(level), int(seed))
         if key != self._terrain_key:

@@ -134,6 +134,14 @@ def test_goal_region_of_the_terrain_ends_the_episode():
     assert status.termination == Termination.GOAL_REACHED and status.distance_to_goal_m < 0.01
 
 
+def test_reset_without_a_kind_keeps_kind_and_level():
+    sim = RobotSim(SimConfig(), kind="T4_stairs", level=3, seed=1)
+    sim.reset(None, 0, seed=1)
+    assert (sim.kind, sim.level, sim.episode_index) == ("T4_stairs", 3, 1)
+    sim.reset("", None, seed=1)
+    assert (sim.kind, sim.level, sim.episode_index) == ("T4_stairs", 3, 2)
+
+
 def test_reset_errors_keep_the_episode(plane_sim):
     sim = plane_sim
     sim.reset()
