@@ -21,7 +21,7 @@ import mujoco.batch
 import numpy as np
 
 from jumper_sim import robot, rotations
-from jumper_sim.model import ModelIndex
+from jumper_sim.model import ModelIndex, home_qpos
 
 _STAGE_ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _STAGE_NONE = mujoco.mjtStage.mjSTAGE_NONE.value
@@ -56,8 +56,9 @@ class BatchedSim:
       joint_pos (N,12), joint_vel (N,12) in robot.JOINT_NAMES order, joint_torque (N,12) applied after the clamp,
       foot_pos_w (N,4,3), foot_contact (N,4) bool, foot_force_w (N,4,3) ground force on each foot,
       foot_force_n (N,4) its magnitude, forbidden_contact (N, len(robot.CONTACT_GROUP_NAMES)) bool,
-      imu_gyro_b (N,3), imu_accel_b (N,3), imu_quat_wxyz (N,4) (the IMU site's orientation), unstable (N,) bool: MuJoCo raised a warning (e.g. diverging
-      accelerations) in that env during the step; reset it.
+      imu_gyro_b (N,3), imu_accel_b (N,3), imu_quat_wxyz (N,4) (the IMU site's orientation),
+      unstable (N,) bool: MuJoCo raised a warning (e.g. diverging accelerations) in that env during the step;
+      reset those envs (MuJoCo has already reset their data to the model defaults).
     """
 
     def __init__(self, model: mujoco.MjModel, n_envs: int, n_threads: int = 2, decimation: int = 5):
@@ -93,8 +94,6 @@ class BatchedSim:
         self.unstable = np.zeros(n_envs, dtype=bool)
         self._cache: dict[str, np.ndarray] = {}
         self._batch.reset(keyframe=-1, stage=_STAGE_NONE)
-        from jumper_sim.model import home_qpos
-
         self.set_state(np.arange(n_envs), np.tile(home_qpos(model), (n_envs, 1)))
 
     # ----------------------------------------------------------------------------------------------- control
