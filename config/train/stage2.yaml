@@ -62,7 +62,9 @@ env:
     - {name: non_stance_foot_contact, params: {grace_steps: 50}}
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
       learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0, critic_on_guide_steps: true}
-network: {actor_hidden: [512, 256, 128], critic_hidden: [512, 256, 128], activation: elu, init_noise_std: 1.0}
+# [256, 128, 64] instead of rsl_rl/IsaacLab's [512, 256, 128]: on 2 CPU cores one PPO update of 12.8k samples
+# took 1.0 s instead of 4.5 s (measured, /tmp bench with 2 torch threads), and the update dominates an iteration.
+network: {actor_hidden: [256, 128, 64], critic_hidden: [256, 128, 64], activation: elu, init_noise_std: 1.0}
 jumpstart:
   patch_len: 25          # env steps per patch (paper: 25) = steps per env per PPO iteration
   n0_patches: 2          # paper: the guide owns the first 2 patches of every episode at first

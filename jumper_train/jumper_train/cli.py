@@ -4,8 +4,14 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import pathlib
 import sys
+
+# torch's OpenMP threads spin-wait by default; on 2 cores shared with MuJoCo's stepping threads (and anything else
+# running) that made one PPO update 5-7x slower here (21-33 s instead of 4.5 s, measured). Must be set before torch
+# loads its OpenMP runtime, i.e. before the first `import torch` in this process.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 DEFAULT_CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
 
