@@ -145,7 +145,8 @@ def main() -> None:
         for n_threads in (1, 2):
             calls = max(2, int((8 if n_envs == 64 else 1) * 10 * scale))
             rate = bench_rollout(model, n_envs, n_threads, calls, nstep=50)
-            add(f"mujoco.rollout N={n_envs}, {n_threads} thread(s), flat", f"{rate:,.0f} steps/s", "open loop, 50 steps/call")
+            add(f"mujoco.rollout N={n_envs}, {n_threads} thread(s), flat", f"{rate:,.0f} steps/s",
+                "open loop, 50 steps/call")
     for n_envs in (64, 512):
         for n_threads in (1, 2):
             steps = max(5, int((150 if n_envs == 64 else 20) * scale))

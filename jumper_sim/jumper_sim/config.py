@@ -88,9 +88,11 @@ class TerminationConfig:
 
     fall: base height above the terrain under it below min_base_height_m, or the body up-vector's world z below
     min_up_z (Playground handstand: -0.25 ends an episode; 0.0 = lying on its side), or the base more than
-    max_drop_below_start_m below the start ground (a robot that lands on its feet in a T5/T6 pit; 0 disables). forbidden contact: any contact
-    group of CONTACT_GROUP_NAMES touching the ground, plus the feet not in allowed_feet. out of bounds: |x| or |y| of
-    the base beyond bounds_m from the terrain centre (0 disables).
+    max_drop_below_start_m below the start ground (a robot that lands on its feet in a T5/T6 pit; 0 disables).
+    forbidden contact (if forbidden_contact): a group of robot.CONTACT_GROUP_NAMES touching the ground, or a foot
+    not in allowed_feet. out of bounds: the base leaves the terrain's height field, or |x| or |y| from the start
+    pose exceeds bounds_m (0 disables). time out: episode time >= time_out_s (0 disables). stance_leg: the
+    designated stance foot (the foot heightmap is centred on it).
     """
 
     stance_leg: str = "FL"

@@ -83,7 +83,8 @@ class SimNode(Node):
         self.height_body_pub = self.create_publisher(HeightMap, t.height_body, sensor)
         self.height_foot_pub = self.create_publisher(HeightMap, t.height_foot, sensor)
         self.odom_pub = self.create_publisher(Odometry, t.odom, sensor)
-        self.clock_pub = self.create_publisher(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self.clock_pub = self.create_publisher(Clock, "/clock",
+                                               QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.status_pub = self.create_publisher(EpisodeStatus, t.episode_status, reliable)
         self.rtf_pub = self.create_publisher(Float64, t.real_time_factor, reliable)
         self.create_subscription(JointCommand, t.joint_command, self._on_command,
@@ -159,7 +160,7 @@ class SimNode(Node):
             value = self.get_parameter(name).value
             values[name] = list(value) if isinstance(value, (array.array, list, tuple)) else value
         if unknown:
-            raise ConfigError(f"unknown sim_node parameters {sorted(unknown)}; see config/sim.yaml for the allowed ones")
+            raise ConfigError(f"unknown sim_node parameters {sorted(unknown)}; config/sim.yaml lists the allowed ones")
         return from_mapping(SimNodeConfig, unflatten(values))
 
     def _open_outputs(self) -> None:

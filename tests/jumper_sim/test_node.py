@@ -247,6 +247,16 @@ def test_bad_parameters_stop_the_node_with_one_clear_line(launcher, params, mess
     assert "Traceback" not in log
 
 
+def test_realtime_clock_never_runs_ahead_of_the_wall_clock(launcher, probe):
+    launcher.start("jumper_sim", "sim_node", params={"clock_mode": "realtime"})
+    _wait(lambda: probe.clock() > 0.2, 20.0, "the clock", launcher)
+    sim_start, wall_start = probe.clock(), time.monotonic()
+    time.sleep(2.0)
+    sim_elapsed, wall_elapsed = probe.clock() - sim_start, time.monotonic() - wall_start
+    # pacing: sim time may fall behind on a loaded machine (the benchmark measures by how much), never run ahead
+    assert 0.0 < sim_elapsed <= wall_elapsed * 1.05 + 0.05, (sim_elapsed, wall_elapsed)
+
+
 def test_lockstep_period_waits_for_each_command(launcher, probe):
     period = 0.02
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
@@ -269,12 +279,13 @@ def test_lockstep_period_waits_for_each_command(launcher, probe):
 def test_offscreen_video_on_request(launcher, probe, tmp_path):
     video = tmp_path / "sim.gif"
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "video_path": str(video),
-                                                            "video_fps": 50.0})
+                                                            "video_fps": 50.0, "viewer": True})
     _wait(lambda: probe.clock() > 0.2 or "no video" in proc.tail(50), 30.0, "0.2 s of sim time", launcher)
     if "no video" in proc.tail(50):
         pytest.skip(f"offscreen rendering unavailable here: {proc.tail(5)}")
     assert launcher.stop(proc, timeout_s=30.0) == 0
     assert f"video written to {video}" in proc.tail(20)
+    assert "viewer asked for but there is no DISPLAY: running headless" in proc.tail(50)
     from PIL import Image
 
     with Image.open(video) as image:
