@@ -24,7 +24,10 @@ import tempfile
 import time
 
 import numpy as np
-import torch
+
+# passive OpenMP waits, as jumper_train.cli: spinning torch threads steal the cores MuJoCo's threads step on
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+import torch  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 for sub in ("jumper_train", "jumper_sim", "jumper_policy"):

@@ -3,7 +3,9 @@ import sys
 import pathlib
 
 import pytest
-import torch
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch loads OpenMP (see jumper_train/cli.py)
+import torch  # noqa: E402
 
 _ROOT = pathlib.Path(__file__).resolve().parents[2]
 for sub in ("jumper_train", "jumper_sim", "jumper_policy"):
