@@ -276,7 +276,8 @@ def test_lockstep_period_waits_for_each_command(launcher, probe):
     assert "damping" not in proc.tail(50)
 
 
-def test_offscreen_video_on_request(launcher, probe, tmp_path):
+def test_offscreen_video_on_request(launcher, probe, tmp_path, monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)  # headless even on a desktop: no viewer window, EGL rendering
     video = tmp_path / "sim.gif"
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "video_path": str(video),
                                                             "video_fps": 50.0, "viewer": True})
