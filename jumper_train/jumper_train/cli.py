@@ -37,6 +37,8 @@ def _add_stage_parser(sub) -> None:
     p.add_argument("--iterations", type=int, help="total PPO iterations (overrides iterations)")
     p.add_argument("--seed", type=int, help="random seed (overrides seed)")
     p.add_argument("--baseline", choices=("jumper", "scratch", "pretrained", "dense", "dense-pretrained"))
+    p.add_argument("--jump-interval", type=int, metavar="M",
+                   help="iterations between guide-patch drops (default: the paper's m = 300 scaled by 4096/N)")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar (logs still go to TensorBoard)")
     p.add_argument("--out", required=True, type=pathlib.Path, help="run directory")
 
@@ -48,7 +50,8 @@ def _load_cfg(args, stage: int):
     cfg = load_train_config(path)
     if cfg.stage != stage:
         raise SystemExit(f"error: {path} is a stage-{cfg.stage} config, not stage {stage}")
-    return with_overrides(cfg, n_envs=args.envs, iterations=args.iterations, seed=args.seed, baseline=args.baseline)
+    return with_overrides(cfg, n_envs=args.envs, iterations=args.iterations, seed=args.seed, baseline=args.baseline,
+                          jump_interval=getattr(args, "jump_interval", None))
 
 
 def cmd_stage(args) -> int:
@@ -94,7 +97,7 @@ def cmd_pipeline(args) -> int:
     guide = args.guide
     for stage in range(args.start, 4):
         stage_args = argparse.Namespace(config=None, envs=args.envs, iterations=args.iterations, seed=args.seed,
-                                        baseline=None)
+                                        baseline=None, jump_interval=args.jump_interval)
         cfg = _load_cfg(stage_args, stage)
         out = args.out / f"stage{stage}"
         runner = Runner(cfg, out, guide=guide if stage > 0 else None, progress=not args.no_progress)
@@ -147,6 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--guide", help="guide for the first stage when --start > 0")
     p.add_argument("--envs", type=int)
     p.add_argument("--iterations", type=int, help="iterations per stage")
+    p.add_argument("--jump-interval", type=int, metavar="M", help="iterations between guide-patch drops")
     p.add_argument("--seed", type=int)
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--out", required=True, type=pathlib.Path)

@@ -23,10 +23,15 @@ class JumpStartConfig:
     patch_len: int = 25            # env steps per patch = env steps per env per PPO iteration
     m_paper_iterations: int = 300  # paper's schedule interval, at the paper's env count
     n_paper_envs: int = 4096       # IsaacLab default num_envs, the scale the paper's m refers to
+    # Iterations between drops, replacing the env-count scaling below: for budgets far below the paper's (on 2
+    # CPU cores the scaled m = 2400 iterations at N = 512 is ~1.5 h per drop). None: the paper's rule.
+    interval_iterations: int | None = None
 
     def __post_init__(self):
         if self.n0_patches < 0 or self.patch_len < 1 or self.m_paper_iterations < 1 or self.n_paper_envs < 1:
             raise ValueError("jumpstart: n0_patches >= 0, patch_len >= 1, m_paper_iterations >= 1, n_paper_envs >= 1")
+        if self.interval_iterations is not None and self.interval_iterations < 1:
+            raise ValueError("jumpstart.interval_iterations must be >= 1 or null")
 
 
 class JumpStartSchedule:
@@ -38,7 +43,10 @@ class JumpStartSchedule:
 
     def __init__(self, cfg: JumpStartConfig, n_envs: int):
         self.cfg = cfg
-        self.interval_iterations = max(1, round(cfg.m_paper_iterations * cfg.n_paper_envs / n_envs))
+        if cfg.interval_iterations is not None:
+            self.interval_iterations = cfg.interval_iterations
+        else:
+            self.interval_iterations = max(1, round(cfg.m_paper_iterations * cfg.n_paper_envs / n_envs))
 
     def n_guide_patches(self, iteration: int) -> int:
         return max(0, self.cfg.n0_patches - math.floor(iteration / self.interval_iterations))

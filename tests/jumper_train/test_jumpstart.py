@@ -14,6 +14,8 @@ def test_schedule_matches_the_paper_formula_with_env_scaled_interval():
     assert [s.n_guide_patches(it) for it in (0, 2399, 2400, 4799, 4800, 10**6)] == [2, 2, 1, 1, 0, 0]
     paper = JumpStartSchedule(JumpStartConfig(), 4096)
     assert paper.interval_iterations == 300
+    short = JumpStartSchedule(JumpStartConfig(interval_iterations=50), 512)
+    assert [short.n_guide_patches(it) for it in (49, 50, 100)] == [2, 1, 0]
 
 
 def test_guide_mask_follows_the_patch_index_within_the_episode():
