@@ -279,6 +279,7 @@ class SimNode(Node):
         cfg = self.config
         wall_start, clock_start = time.perf_counter(), self._clock_s
         rtf_wall, rtf_clock = wall_start, self._clock_s
+        rtf_windows = 0
         while self._running and rclpy.ok():
             with self._lock:
                 if self._paused and self._steps_requested == 0:
@@ -297,6 +298,9 @@ class SimNode(Node):
                 self._rtf = (self._clock_s - rtf_clock) / (now - rtf_wall)
                 self.rtf_pub.publish(Float64(data=self._rtf))
                 rtf_wall, rtf_clock = now, self._clock_s
+                rtf_windows += 1
+                if rtf_windows % 30 == 1:
+                    self.get_logger().info(f"sim time {self._clock_s:.1f} s, real-time factor {self._rtf:.2f}")
             if cfg.clock_mode == "realtime":
                 ahead = wall_start + (self._clock_s - clock_start) / cfg.real_time_factor - time.perf_counter()
                 if ahead > 0.0:
