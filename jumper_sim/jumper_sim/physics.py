@@ -30,6 +30,10 @@ from jumper_sim.model import build_model, home_qpos
 from jumper_sim.randomize import jitter_joints, randomize_envs
 
 PLANE = "plane"
+# Gains beyond these are input errors, not control choices (Go2 policies use kp 20-60, kd 0.5-2): they would
+# only overflow the PD force (kp q* - kp q of two huge terms) into NaN.
+MAX_KP = 1000.0
+MAX_KD = 100.0
 
 
 class Termination(enum.IntEnum):
@@ -80,9 +84,11 @@ def validate_command(names: Sequence[str], q: Sequence[float], dq: Sequence[floa
         if not np.all(np.isfinite(array)):
             raise CommandError(f"{field} contains NaN or Inf")
         arrays[field] = array[order]
-    for gain in ("kp", "kd"):
+    for gain, limit in (("kp", MAX_KP), ("kd", MAX_KD)):
         if np.any(arrays[gain] < 0.0):
             raise CommandError(f"{gain} has negative gains")
+        if np.any(arrays[gain] > limit):
+            raise CommandError(f"{gain} above {limit:g}, beyond any motor driver's range")
     return JointTargets(arrays["position"], arrays["velocity"], arrays["kp"], arrays["kd"], arrays["effort"])
 
 

@@ -30,6 +30,7 @@ def plane_sim():
     (lambda c: c.update(q=[np.nan] + c["q"][1:]), "position contains NaN or Inf"),
     (lambda c: c.update(tau_ff=[np.inf] + c["tau_ff"][1:]), "effort contains NaN or Inf"),
     (lambda c: c.update(kp=[-1.0] + c["kp"][1:]), "kp has negative gains"),
+    (lambda c: c.update(kd=[1e6] + c["kd"][1:]), "kd above 100, beyond any motor driver's range"),
 ])
 def test_bad_commands_are_rejected_with_a_reason(mutate, reason):
     command = _command()
