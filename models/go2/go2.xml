@@ -43,6 +43,8 @@ What differs from the Menagerie model, and why:
   feed-forward actuator (ctrl = tau_ff + kd dq*), and the joint's actuatorfrcrange clamps their sum to the motor
   limit (23.7 / 23.7 / 45.43 Nm). jumper_sim.model.build_model overwrites kp/kd and the solver options from
   PhysicsConfig; the values here only make the file usable on its own.
+- Geom margin 0 (Menagerie: 0.001): with a margin MuJoCo reports contacts before the geoms touch, and the
+  contact sensors' `found` flags (termination) should mean a real touch.
 - Solver: pyramidal cones, impratio 1 and foot condim 3 instead of Menagerie's elliptic / impratio 100 / condim 6:
   faster and stable at the 4 ms training timestep (bench/bench_sim.py; jumper_sim.config.PhysicsConfig says more).
 - Bodies are ordered FR, FL, RR, RL (Unitree SDK motor order), so qpos/qvel follow the contract joint order; code
