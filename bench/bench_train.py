@@ -87,36 +87,36 @@ def main() -> None:
 
     iterate()  # warm-up: caches, allocator, first normaliser statistics
 
-    # the ceiling: record the joint targets of one collection, then replay them from the same start states
-    snap = env.state_dict()
-    targets = []
+    # Each round: a timed collection that records its joint targets, then the ceiling: the same targets replayed
+    # from the same start states with BatchedSim.step alone, then the timed GAE + update. Interleaving keeps the
+    # three measurements under the same background load.
     backend_step = env.backend.step
-
-    def recording_step(q):
-        targets.append(np.array(q))
-        backend_step(q)
-
-    env.backend.step = recording_step
-    runner.collect()
-    runner.storage.clear()
-    env.backend.step = backend_step
-    runner.obs, runner.critic_obs = env.load_state_dict(snap)
-    t = time.perf_counter()
-    for q in targets:
-        env.backend.step(q)
-    ceiling_s = time.perf_counter() - t
-    runner.obs, runner.critic_obs = env.load_state_dict(snap)
-
     physics = Timer(env.backend, "step")
     env_step = Timer(env, "step")
-    policy_dist = Timer(runner.policy, "distribution")
     update = Timer(runner.ppo, "update")
-    t = time.perf_counter()
-    collect_total = 0.0
+    timed_step = env.backend.step
+    ceiling_s = collect_total = total = 0.0
     for _ in range(args.iterations):
+        snap = env.state_dict()
+        targets = []
+
+        def recording_step(q):
+            targets.append(np.array(q))
+            timed_step(q)
+
+        env.backend.step = recording_step
         t0 = time.perf_counter()
         runner.collect()
-        collect_total += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        env.backend.step = timed_step
+        after = env.state_dict()
+        env.load_state_dict(snap)
+        t = time.perf_counter()
+        for q in targets:
+            backend_step(q)
+        ceiling_s += time.perf_counter() - t
+        runner.obs, runner.critic_obs = env.load_state_dict(after)
+        t2 = time.perf_counter()
         with torch.no_grad():
             last = runner.policy.value(torch.from_numpy(runner.critic_obs))
         s = runner.storage
@@ -125,14 +125,15 @@ def main() -> None:
         runner.ppo.update(s, runner.generator)
         runner.policy.update_normalizers(s.obs.flatten(0, 1), s.critic_obs.flatten(0, 1))
         s.clear()
-    total = time.perf_counter() - t
+        t3 = time.perf_counter()
+        collect_total += t1 - t0
+        total += (t1 - t0) + (t3 - t2)
     n = args.iterations
-    # policy_dist also counts the update's calls: split by subtracting the update's share
     update_s = update.total
-    ceiling = steps_per_iter / ceiling_s
+    ceiling = steps_per_iter * n / ceiling_s
     collection = steps_per_iter * n / collect_total
     full = steps_per_iter * n / total
-    physics_s = physics.total
+    physics_s = physics.total  # the collections' physics only (the replays call the unwrapped step)
     env_python_s = env_step.total - physics_s
     other_collect_s = collect_total - env_step.total
     rest_s = total - collect_total - update_s
