@@ -56,6 +56,7 @@ sim_node:
         impratio: 1.0
         foot_condim: 3
         foot_friction: 0.8
+        foot_solimp: [0.015, 1.0, 0.031]  # Menagerie's soft foot: ~16 mm sinkage standing
         floor_friction: 1.0
       termination:
         stance_leg: FL           # the designated stance foot (foot heightmap centre)

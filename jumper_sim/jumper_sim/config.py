@@ -43,6 +43,8 @@ class PhysicsConfig:
     launched robots to ~0.9 m and raised NaN accelerations there (it is fine at dt 2 ms). The price is softer
     friction: standing feet creep ~3.6 mm/s and the base sags to ~0.21 m instead of ~0.23 m at kp 35.
     implicitfast integrates the PD damping implicitly (stable for any kd at this dt).
+    foot_solimp is Menagerie's soft foot (dmin 0.015 rising to 1 over 31 mm): standing feet sink ~16 mm into the
+    ground; MuJoCo's default (0.9, 0.95, 0.001) sinks < 1 mm at the same speed and stability (bench notes).
 
     timestep_s * decimation is the control period (0.004 s * 5 = 50 Hz). kp/kd apply to every joint: the PD
     actuators are built with them; sim_node overrides them per JointCommand.
@@ -60,6 +62,7 @@ class PhysicsConfig:
     impratio: float = 1.0
     foot_condim: int = 3
     foot_friction: float = 0.8
+    foot_solimp: tuple[float, float, float] = (0.015, 1.0, 0.031)
     floor_friction: float = 1.0
 
     def __post_init__(self) -> None:
@@ -75,6 +78,9 @@ class PhysicsConfig:
         _require(self.impratio >= 1.0, "impratio", f"{self.impratio} must be >= 1")
         _require(self.foot_condim in (1, 3, 4, 6), "foot_condim", f"{self.foot_condim} not in 1, 3, 4, 6")
         _require(self.foot_friction > 0.0, "foot_friction", f"{self.foot_friction} must be > 0")
+        d0, d1, width = self.foot_solimp
+        _require(0.0 < d0 <= d1 < 1.0 + 1e-12 and width > 0.0, "foot_solimp",
+                 f"{list(self.foot_solimp)}: need 0 < dmin <= dmax <= 1 and width > 0")
         _require(self.floor_friction > 0.0, "floor_friction", f"{self.floor_friction} must be > 0")
 
     @property

@@ -79,6 +79,7 @@ def build_spec(physics: PhysicsConfig, terrain: Any = None) -> mujoco.MjSpec:
         foot = spec.geom(name)
         foot.condim = physics.foot_condim
         foot.friction[0] = physics.foot_friction
+        foot.solimp[:3] = physics.foot_solimp
     _add_visual_defaults(spec)
     if terrain is None:
         _add_flat_floor(spec, physics.floor_friction)

@@ -157,3 +157,26 @@ def test_heading_yaw_matches_yaw_when_standing_and_is_continuous_nose_down():
     np.testing.assert_allclose(rotations.quat_rotate(combined, np.array([1.0, 0.0, 0.0])), [0.0, 0.0, -1.0],
                                atol=1e-12)
     np.testing.assert_allclose(rotations.cross(np.eye(3)[0], np.eye(3)[1]), np.eye(3)[2])
+
+
+def test_contacts_and_standing_on_a_heightfield_terrain():
+    from jumper_sim import terrain
+
+    tile = terrain.make_terrain("T4_stairs", 5, 0)
+    hf_model = build_model(PHYSICS, tile)
+    assert hf_model.geom("terrain").type == mujoco.mjtGeom.mjGEOM_HFIELD
+    sim = BatchedSim(hf_model, n_envs=1, n_threads=1, decimation=PHYSICS.decimation)
+    start = home_qpos(hf_model, xy=tile.start_xy_m, z=tile.start_z_m + robot.DEFAULT_BASE_HEIGHT_M)
+    sim.set_state(np.array([0]), start[None])
+    for _ in range(50):
+        sim.step(robot.DEFAULT_JOINT_POS[None])
+    assert sim.foot_contact.all() and not sim.forbidden_contact.any()
+    ground = tile.height_field.sample(sim.base_pos_w[:, :2])
+    assert sim.base_pos_w[0, 2] - ground[0] > 0.19
+    # on the flat start platform the hfield holds the feet as the plane does: same sinkage into the soft contact
+    # within 2 mm (a foot meets several hfield prisms, i.e. several contacts, so it sinks ~1.5 mm less)
+    feet_ground = tile.height_field.sample(sim.foot_pos_w[0, :, :2])
+    plane = BatchedSim(build_model(PHYSICS), n_envs=1, n_threads=1, decimation=PHYSICS.decimation)
+    for _ in range(50):
+        plane.step(robot.DEFAULT_JOINT_POS[None])
+    np.testing.assert_allclose(sim.foot_pos_w[0, :, 2] - feet_ground, plane.foot_pos_w[0, :, 2], atol=0.002)

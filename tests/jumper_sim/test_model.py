@@ -31,7 +31,8 @@ def test_joint_order_ranges_and_mass(model):
 
 
 def test_physics_config_reaches_the_model():
-    physics = PhysicsConfig(timestep_s=0.002, kp=20.0, kd=0.7, cone="elliptic", impratio=10.0, foot_condim=6)
+    physics = PhysicsConfig(timestep_s=0.002, kp=20.0, kd=0.7, cone="elliptic", impratio=10.0, foot_condim=6,
+                            foot_solimp=(0.9, 0.95, 0.001))
     model = build_model(physics)
     index = ModelIndex.of(model)
     assert model.opt.timestep == 0.002 and model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -39,6 +40,7 @@ def test_physics_config_reaches_the_model():
     np.testing.assert_allclose(model.actuator_gainprm[index.pd_ctrl, 0], 20.0)
     np.testing.assert_allclose(model.actuator_biasprm[index.pd_ctrl, :3], np.tile([0.0, -20.0, -0.7], (12, 1)))
     np.testing.assert_array_equal(model.geom_condim[index.foot_geoms], 6)
+    np.testing.assert_allclose(model.geom_solimp[index.foot_geoms, :3], np.tile([0.9, 0.95, 0.001], (4, 1)))
 
 
 def _joint_torque_after_forward(model, q_target, tau_ff):
