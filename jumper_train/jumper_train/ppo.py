@@ -59,7 +59,8 @@ class PPO:
         self.policy = policy
         self.cfg = cfg
         self.learning_rate = cfg.learning_rate
-        self.optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate)
+        # fused Adam: one kernel for all parameters, ~10 % off a CPU update (bench/bench_train.py)
+        self.optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate, fused=True)
 
     def normalize_advantages(self, storage: RolloutStorage) -> None:
         """Normalise with learner-sample statistics only: guide steps take no part in the surrogate."""
