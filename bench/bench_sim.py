@@ -99,8 +99,9 @@ def bench_batched(model: mujoco.MjModel, n_envs: int, n_threads: int, decimation
     return n_steps * n_envs / (time.perf_counter() - start), n_unstable, z_p99
 
 
-def standing_quality(model: mujoco.MjModel, decimation: int) -> tuple[float, float]:
-    """Base height after 2 s of PD at home, and the largest foot creep (mm) between t = 1 s and t = 2 s."""
+def standing_quality(model: mujoco.MjModel, decimation: int) -> tuple[float, float, float]:
+    """Base height after 2 s of PD at home, the largest foot creep (mm) between t = 1 s and t = 2 s, and the mean
+    sinkage of the feet into the floor (mm)."""
     sim = BatchedSim(model, 1, 1, decimation)
     target = robot.DEFAULT_JOINT_POS[None]
     n = int(round(1.0 / sim.control_dt_s))
@@ -110,7 +111,9 @@ def standing_quality(model: mujoco.MjModel, decimation: int) -> tuple[float, flo
     for _ in range(n):
         sim.step(target)
     creep = np.linalg.norm(sim.foot_pos_w[0, :, :2] - feet, axis=1).max()
-    return float(sim.base_pos_w[0, 2]), float(creep * 1000.0)
+    radius = float(model.geom_size[sim.index.foot_geoms[0], 0])
+    sink = radius - float(sim.foot_pos_w[0, :, 2].mean())
+    return float(sim.base_pos_w[0, 2]), float(creep * 1000.0), sink * 1000.0
 
 
 def machine() -> str:
@@ -166,14 +169,16 @@ def main() -> None:
         "default + Euler integrator": dict(integrator="Euler"),
         "default + CG solver": dict(solver="CG"),
         "default at dt 0.002, decimation 10": dict(timestep_s=0.002, decimation=10),
+        "default + MuJoCo's default foot solimp (0.9 0.95 0.001)": dict(foot_solimp=(0.9, 0.95, 0.001)),
     }
     for label, overrides in variants.items():
         physics = dataclasses.replace(base, **overrides)
         variant_model = build_model(physics)
         rate, unstable, z_p99 = bench_batched(variant_model, 64, 2, physics.decimation, max(5, int(100 * scale)))
-        height, creep = standing_quality(variant_model, physics.decimation)
+        height, creep, sink = standing_quality(variant_model, physics.decimation)
         add(f"solver: {label}", f"{rate:,.0f} env-steps/s",
-            f"gait: {unstable} unstable, base z p99 {z_p99:.2f} m; stand z {height:.3f} m, creep {creep:.2f} mm/s")
+            f"gait: {unstable} unstable, base z p99 {z_p99:.2f} m; stand z {height:.3f} m, creep {creep:.2f} mm/s, "
+            f"feet sink {sink:.1f} mm")
 
     try:
         from jumper_sim import terrain
