@@ -123,6 +123,10 @@ class GuidePolicy:
     def act(self, inputs: ObservationInputs) -> np.ndarray:
         """Guide actions for all N envs of `inputs` (last_action in learner space), in learner space."""
         guide_inputs = dataclasses.replace(inputs, last_action=self.to_guide_actions(inputs.last_action))
+        if self.contract.stage == 0 and inputs.velocity_command is not None:
+            # The stage-0 prior only ever saw a zero command; its normaliser has ~zero variance there, so a
+            # stage-1 command would reach its network amplified ~10x. It is asked to do what it knows: stand up.
+            guide_inputs = dataclasses.replace(guide_inputs, velocity_command=np.zeros_like(inputs.velocity_command))
         obs = self.builder.build(guide_inputs, self.history).astype(np.float32)
         a_g = self._run(obs)
         q = np.asarray(self.contract.action_offset) + np.asarray(self.contract.action_scale) * np.clip(

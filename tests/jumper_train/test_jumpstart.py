@@ -36,6 +36,11 @@ def test_guided_rollout_executes_guide_actions_in_the_first_patches(repo_root, t
     runner = Runner(cfg, tmp_path, guide=stage0_policy, progress=False)
     assert runner.schedule.n_guide_patches(0) == 2
     guide = ort.InferenceSession(stage0_policy, providers=["CPUExecutionProvider"])
+    start = 0
+    for term in runner.env.contract.observation_terms:
+        if term.name == "velocity_command":
+            command = slice(start, start + term.dim)
+        start += term.dim
     for iteration in range(3):
         runner.iteration = iteration
         start_steps = runner.env.episode_step.copy()
@@ -45,7 +50,9 @@ def test_guided_rollout_executes_guide_actions_in_the_first_patches(repo_root, t
             step_in_episode = start_steps + t  # no episode ends this early: the stand-up cannot fail in 15 steps
             guided = step_in_episode < 2 * patch
             assert (s.learner_mask[t].numpy() == (~guided)).all(), f"iteration {iteration} step {t}"
-            want = guide.run(["actions"], {"obs": s.obs[t].numpy()})[0]
+            guide_obs = s.obs[t].numpy().copy()
+            guide_obs[:, command] = 0.0  # a stage-0 guide is given a zero command (it never saw another)
+            want = guide.run(["actions"], {"obs": guide_obs})[0]
             got = s.actions[t].numpy()
             if guided.any():
                 assert np.allclose(got[guided], want[guided], atol=1e-5), "guide actions were not executed"
