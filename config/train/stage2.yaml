@@ -56,10 +56,12 @@ env:
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
     - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
-    # Monopedal rule: any foot but FL ends the episode, after a 50-step (1 s) grace period. Episodes start
-    # standing on four feet, and the paper's guide window (n0 = 2 patches of 25 steps) is exactly what "covers
-    # the stand-up phase"; the same 50 steps give the learner that time once the guide has been scheduled out.
-    - {name: non_stance_foot_contact, params: {grace_steps: 50}}
+    # Monopedal rule: any foot but FL ends the episode, after a 100-step (2 s) grace period. Episodes start
+    # standing on four feet; the paper's guide window (n0 = 2 patches of 25 steps = 1 s) "covers the stand-up
+    # phase" and ends in the two-front-feet handstand, so the learner needs time of its own to shift onto FL and
+    # lift FR: 1 s more (non_stance_contact_count penalises the extra feet meanwhile). Once the guide is scheduled
+    # out, the same 2 s cover the learner's own stand-up.
+    - {name: non_stance_foot_contact, params: {grace_steps: 100}}
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
       learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0, critic_on_guide_steps: true}
 # [256, 128, 64] instead of rsl_rl/IsaacLab's [512, 256, 128]: on 2 CPU cores one PPO update of 12.8k samples

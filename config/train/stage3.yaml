@@ -54,10 +54,12 @@ env:
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
     - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
-    # Monopedal rule: any foot but FL ends the episode, after a 50-step (1 s) grace period. Episodes start
-    # standing on four feet, and the paper's guide window (n0 = 2 patches of 25 steps) is exactly what "covers
-    # the stand-up phase"; the same 50 steps give the learner that time once the guide has been scheduled out.
-    - {name: non_stance_foot_contact, params: {grace_steps: 50}}
+    # Monopedal rule: any foot but FL ends the episode, after a 100-step (2 s) grace period. Episodes start
+    # standing on four feet; the paper's guide window (n0 = 2 patches of 25 steps = 1 s) "covers the stand-up
+    # phase" and ends in the two-front-feet handstand, so the learner needs time of its own to shift onto FL and
+    # lift FR: 1 s more (non_stance_contact_count penalises the extra feet meanwhile). Once the guide is scheduled
+    # out, the same 2 s cover the learner's own stand-up.
+    - {name: non_stance_foot_contact, params: {grace_steps: 100}}
     - {name: fell_in_pit, params: {min_z_m: -0.3}}   # gap/stone tops at z 0, pits 1 m deep
     - {name: goal_reached}
 # the dense baselines (--baseline dense | dense-pretrained) add these (paper Table I "dense terms")

@@ -435,4 +435,4 @@ def mc_grace(cfg: EnvConfig) -> int:
     for t in cfg.terminations:
         if t.name == "non_stance_foot_contact":
             return int(t.params.get("grace_steps", 50))
-    return 50
+    return 50  # the termination's own default
