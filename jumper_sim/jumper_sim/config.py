@@ -299,9 +299,10 @@ class SimNodeConfig:
     """sim_node parameters (config/sim.yaml, `sim_node: ros__parameters:`; nested keys are dotted ROS names).
 
     clock_mode: "realtime" paces sim time to the wall clock (times real_time_factor); "lockstep" runs as fast as
-    it can and publishes /clock, and with lockstep_period_s > 0 waits after every such period of sim time for a
-    new JointCommand (at most lockstep_timeout_s of wall time), so a closed loop runs faster than real time without
-    the controller falling behind. Rates are in sim time and rounded to whole physics steps.
+    it can and publishes /clock. With lockstep_period_s > 0 (the controller's period) it stops when the clock
+    reaches the controller's next tick (last JointCommand stamp + period; unstamped: its arrival time) and waits
+    for the command computed there (at most lockstep_timeout_s of wall time): a closed loop on use_sim_time then
+    runs faster than real time and never lets the controller fall behind, whatever its phase. Rates are in sim time and rounded to whole physics steps.
     command_timeout_s: a JointCommand older than this (sim time) switches to damping (kp 0, sim.damping_kd); before
     the first command of an episode the start pose is held (sim.hold_start_pose).
     terrain: a jumper_sim.terrain kind (T1_balancing ... T6_stones) or "plane" (an infinite flat plane).

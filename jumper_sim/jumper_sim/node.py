@@ -102,10 +102,12 @@ class SimNode(Node):
         self._last_command_clock: float | None = None
         self._command_seq = 0
         self._boundary_seq = 0
+        self._next_tick_s = 0.0  # lockstep: sim time of the controller's next tick (last command stamp + period)
+        self._must_wait = False
         self._damping = False
         self._reject_log = _Throttle()
         self._last_termination = Termination.NONE
-        self._lockstep_steps = int(round(cfg.lockstep_period_s / self._dt)) if cfg.lockstep_period_s > 0 else 0
+        self._lockstep = cfg.clock_mode == "lockstep" and cfg.lockstep_period_s > 0.0
         self._rtf = 0.0
         self._viewer = self._video = None
         self.failed = False
@@ -185,6 +187,12 @@ class SimNode(Node):
                                               f"keeping the previous command: {exc}")
                 return
             self._last_command_clock = self._clock_s
+            # the controller's next tick: its command's stamp (sim time, as it runs on /clock) plus one period;
+            # an unstamped or implausible stamp counts as computed now
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if not 0.0 < stamp <= self._clock_s + 1e-9:
+                stamp = self._clock_s
+            self._next_tick_s = stamp + self.config.lockstep_period_s
             self._command_seq += 1
             if self._damping:
                 self.get_logger().info("JointCommand stream back: leaving damping")
@@ -305,18 +313,19 @@ class SimNode(Node):
                 ahead = wall_start + (self._clock_s - clock_start) / cfg.real_time_factor - time.perf_counter()
                 if ahead > 0.0:
                     time.sleep(ahead)
-            elif self._lockstep_steps and self._step_index % self._lockstep_steps == 0:
+            elif self._must_wait:
                 self._wait_for_command()
 
     def _wait_for_command(self) -> None:
-        """Lockstep: at a period boundary, wait (bounded) for a command that arrived after the boundary's /clock
-        went out, i.e. one computed from the state at the boundary."""
+        """Lockstep: the clock reached the controller's next tick; wait (bounded) for the command it computes
+        there, i.e. one that arrived after that /clock went out."""
         with self._lock:
-            if self._last_command_clock is None:  # no controller (yet): run free
-                return
+            self._must_wait = False
             seq = self._boundary_seq
-            self._command_arrived.wait_for(lambda: self._command_seq != seq or not self._running,
-                                           timeout=self.config.lockstep_timeout_s)
+            answered = self._command_arrived.wait_for(lambda: self._command_seq != seq or not self._running,
+                                                      timeout=self.config.lockstep_timeout_s)
+            if not answered:  # a controller that stopped: run one period on before asking again
+                self._next_tick_s = self._clock_s + self.config.lockstep_period_s
 
     def _physics_step(self) -> None:
         cfg = self.config
@@ -331,9 +340,11 @@ class SimNode(Node):
         self._step_index += 1
         k = self._step_index
         stamp = _stamp(self._clock_s)
-        if self._lockstep_steps and k % self._lockstep_steps == 0:
-            # before /clock goes out: a fast controller's answer must count even if it beats the wait
+        if (self._lockstep and self._last_command_clock is not None
+                and self._clock_s >= self._next_tick_s - 1e-9):
+            # marked before /clock goes out: a fast controller's answer must count even if it beats the wait
             self._boundary_seq = self._command_seq
+            self._must_wait = True
         if k % self._every["clock"] == 0:
             self._clock_msg.clock = stamp
             self.clock_pub.publish(self._clock_msg)

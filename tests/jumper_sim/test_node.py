@@ -267,11 +267,20 @@ def test_lockstep_period_waits_for_each_command(launcher, probe):
         probe.command()
         time.sleep(0.5)  # a slow controller: without lockstep the sim would run ~3 s of sim time meanwhile
         held.append(probe.clock())
-        assert held[-1] == pytest.approx(round(held[-1] / period) * period, abs=1e-9), "stopped off a boundary"
         time.sleep(0.3)
         assert probe.clock() == held[-1], "the sim ran on without a new command"
-    # after the first stop, every command releases exactly one period
+    # every (unstamped) command releases exactly one period from its arrival
     np.testing.assert_allclose(np.diff(held), period, atol=1e-9)
+    # a stamped command (a controller on /clock) sets the next stop at its stamp + one period
+    stamp = held[-1] - 0.006
+    msg = JointCommand()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp), int(round((stamp % 1.0) * 1e9))
+    msg.joint_names = list(robot.JOINT_NAMES)
+    msg.position = [float(v) for v in robot.DEFAULT_JOINT_POS]
+    msg.velocity, msg.kp, msg.kd, msg.effort = [0.0] * 12, [30.0] * 12, [1.0] * 12, [0.0] * 12
+    probe.cmd_pub.publish(msg)
+    time.sleep(0.5)
+    assert probe.clock() == pytest.approx(stamp + period, abs=DT / 2)
     launcher.check_alive()
     assert "damping" not in proc.tail(50)
 
