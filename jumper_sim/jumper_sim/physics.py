@@ -143,6 +143,7 @@ class RobotSim:
         self.kind, self.level, self.seed = PLANE, 0, 0
         self.episode_index = -1
         self.sim: BatchedSim
+        self._layout_model = build_model(config.physics)
         self.rejected_commands = 0
         self.reset(kind, level, seed)
 
@@ -163,6 +164,7 @@ class RobotSim:
             kind, level = self.kind, self.level
         level = 0 if level is None else level
         key = (kind, int(level), int(seed))
+        terrain, sim = self._terrain, getattr(self, "sim", None)
         if key != self._terrain_key:
             terrain = None
             if kind != PLANE:
@@ -171,14 +173,16 @@ class RobotSim:
                 terrain = terrain_module.make_terrain(kind, level, seed, self._terrain_config)
             elif level != 0:
                 raise ValueError(f"terrain {PLANE!r} has no levels; got level {level}")
-            model = build_model(self.config.physics, terrain)
-            self.sim = BatchedSim(model, n_envs=1, n_threads=1, decimation=1)
-            self._terrain, self._terrain_key = terrain, key
-            self.kind, self.level = kind, int(level)
+            sim = None
+        # validated against the new terrain before anything of the old episode changes
+        qpos = self._start_qpos(start_pose, terrain)
+        if sim is None:
+            sim = BatchedSim(build_model(self.config.physics, terrain), n_envs=1, n_threads=1, decimation=1)
+        self.sim, self._terrain, self._terrain_key = sim, terrain, key
+        self.kind, self.level = kind, int(level)
         self.seed = int(seed)
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, self.episode_index + 1]))
         self._rng = rng
-        qpos = self._start_qpos(start_pose)
         s2r = self.config.sim2real
         if s2r.enabled and s2r.domain_randomization:
             randomize_envs(self.sim, np.array([0]), rng, s2r.randomization)
@@ -205,26 +209,28 @@ class RobotSim:
         return (f"episode {self.episode_index}: {self.kind} level {self.level} seed {self.seed}, base at "
                 f"({qpos[0]:.2f}, {qpos[1]:.2f}, {qpos[2]:.3f})")
 
-    def _ground_height(self, xy: np.ndarray) -> np.ndarray:
+    def _ground_height(self, xy: np.ndarray, terrain: Any = None) -> np.ndarray:
+        """Terrain height under world xy (..., 2) of this episode's terrain, or of `terrain` when given."""
         xy = np.asarray(xy, dtype=np.float64)
-        if self._terrain is None:
+        terrain = self._terrain if terrain is None else terrain
+        if terrain is None:
             return np.zeros(xy.shape[:-1])
-        return self._terrain.height_field.sample(xy)
+        return terrain.height_field.sample(xy)
 
-    def _start_qpos(self, start_pose: StartPose | None) -> np.ndarray:
-        model = self.sim.model
+    def _start_qpos(self, start_pose: StartPose | None, terrain: Any) -> np.ndarray:
         if start_pose is None:
-            xy = (0.0, 0.0) if self._terrain is None else tuple(self._terrain.start_xy_m)
+            xy = (0.0, 0.0) if terrain is None else tuple(terrain.start_xy_m)
             start_pose = StartPose(float(xy[0]), float(xy[1]))
         values = [start_pose.x, start_pose.y, start_pose.height_m, *start_pose.quat_wxyz]
         if not all(math.isfinite(v) for v in values):
             raise ValueError("start pose contains NaN or Inf")
-        if self._terrain is not None and not bool(self._terrain.height_field.contains(np.array([start_pose.x,
-                                                                                               start_pose.y]))):
+        xy = np.array([start_pose.x, start_pose.y])
+        if terrain is not None and not bool(terrain.height_field.contains(xy)):
             raise ValueError(f"start pose ({start_pose.x}, {start_pose.y}) is outside the terrain "
-                             f"{self._terrain.height_field.bounds_xy_m}")
-        ground = float(self._ground_height(np.array([start_pose.x, start_pose.y])))
-        qpos = home_qpos(model, xy=(start_pose.x, start_pose.y), z=ground + start_pose.height_m)
+                             f"{terrain.height_field.bounds_xy_m}")
+        ground = float(self._ground_height(xy, terrain)) if terrain is not None else 0.0
+        # the home pose's qpos layout is the robot's, the same in every model built from go2.xml
+        qpos = home_qpos(self._layout_model, xy=(start_pose.x, start_pose.y), z=ground + start_pose.height_m)
         quat = np.asarray(start_pose.quat_wxyz, dtype=np.float64)
         qpos[3:7] = rotations.normalize(quat)
         return qpos

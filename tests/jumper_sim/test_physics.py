@@ -152,6 +152,8 @@ def test_reset_errors_keep_the_episode(plane_sim):
     terrain_sim = RobotSim(SimConfig(), kind="T3_rough", level=5, seed=3)
     with pytest.raises(ValueError, match="outside the terrain"):
         terrain_sim.reset(start_pose=StartPose(100.0, 0.0))
+    with pytest.raises(ValueError, match="outside the terrain"):  # onto another terrain: nothing changes either
+        terrain_sim.reset("T6_stones", 2, 0, start_pose=StartPose(100.0, 0.0))
     terrain_sim.step()
     assert terrain_sim.kind == "T3_rough" and terrain_sim.status().termination == Termination.NONE
 
