@@ -79,6 +79,9 @@ class TerrainConfig:
 
     kinds: tuple[str, ...] = ()
     seed: int = 0
+    # paper Table IV's 2-D curriculum for T6_stones: stone size and gap spacing as separate axes (needs
+    # curriculum.axes 2; jumper_train/stones2d.py)
+    stones_2d: bool = False
     params: dict[str, Any] = dataclasses.field(default_factory=dict)  # passed to jumper_sim.terrain's config
 
 
@@ -145,6 +148,8 @@ class EnvConfig:
         if not self.observation:
             raise ConfigError("env.observation: at least one observation term is required")
         validate_terms(self.rewards, self.terminations)
+        if self.terrain.stones_2d and (self.curriculum.axes != 2 or "T6_stones" not in self.terrain.kinds):
+            raise ConfigError("env.terrain.stones_2d needs curriculum.axes: 2 and T6_stones among terrain.kinds")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -34,16 +34,21 @@ class Curriculum:
     success) resets both streaks, so only *consecutive* outcomes move an env.
     """
 
-    def __init__(self, cfg: CurriculumConfig, n_envs: int, rng: np.random.Generator):
+    def __init__(self, cfg: CurriculumConfig, n_envs: int, rng: np.random.Generator,
+                 active_axes: np.ndarray | None = None):
         self.cfg = cfg
-        self.levels = rng.integers(0, cfg.init_max_level + 1, size=(n_envs, cfg.axes))
+        # (N, axes) bool: which axes an env's terrain has (2-D stones next to 1-D kinds use only axis 0)
+        self.active = np.ones((n_envs, cfg.axes), dtype=bool) if active_axes is None else np.asarray(active_axes)
+        if self.active.shape != (n_envs, cfg.axes) or not self.active[:, 0].all():
+            raise ValueError(f"active_axes must be (n_envs, {cfg.axes}) bool with axis 0 always active")
+        self.levels = rng.integers(0, cfg.init_max_level + 1, size=(n_envs, cfg.axes)) * self.active
         self.success_streak = np.zeros(n_envs, dtype=np.int64)
         self.failure_streak = np.zeros(n_envs, dtype=np.int64)
 
     @property
     def level(self) -> np.ndarray:
-        """Scalar difficulty per env in [0, n_levels - 1]: the level (1-D) or the mean of the two axes (2-D)."""
-        return self.levels.mean(axis=1)
+        """Scalar difficulty per env in [0, n_levels - 1]: the level (1-D) or the mean of its active axes (2-D)."""
+        return (self.levels * self.active).sum(axis=1) / self.active.sum(axis=1)
 
     def update(self, env_ids: np.ndarray, success: np.ndarray, failure: np.ndarray) -> np.ndarray:
         """Record finished episodes; returns the env ids whose level changed (their terrain origin must move)."""
@@ -58,15 +63,15 @@ class Curriculum:
         demote = env_ids[self.failure_streak[env_ids] >= self.cfg.demote_after]
         top = self.cfg.n_levels - 1
         for i in promote:
-            lv = self.levels[i]
-            # 2-D: raise the easier axis first (ties: axis 0, stone size), so the two difficulties grow together.
-            axis = int(np.argmin(lv))
+            lv, act = self.levels[i], self.active[i]
+            # 2-D: raise the easier active axis first (ties: axis 0), so the two difficulties grow together.
+            axis = int(np.argmin(np.where(act, lv, np.iinfo(np.int64).max)))
             if lv[axis] < top:
                 lv[axis] += 1
         for i in demote:
-            lv = self.levels[i]
-            axis = int(np.argmax(lv[::-1]))
-            axis = len(lv) - 1 - axis  # ties: lower the last-raised axis (gap) first
+            lv, act = self.levels[i], self.active[i]
+            masked = np.where(act, lv, -1)[::-1]
+            axis = len(lv) - 1 - int(np.argmax(masked))  # ties: lower the last-raised axis first
             if lv[axis] > 0:
                 lv[axis] -= 1
         self.success_streak[promote] = 0
@@ -74,7 +79,7 @@ class Curriculum:
         return np.union1d(promote, demote).astype(np.int64)
 
     def state_dict(self) -> dict:
-        return {"levels": self.levels.copy(), "success_streak": self.success_streak.copy(),
+        return {"levels": self.levels.copy(), "active": self.active.copy(), "success_streak": self.success_streak.copy(),
                 "failure_streak": self.failure_streak.copy()}
 
     def load_state_dict(self, state: dict) -> None:
@@ -82,5 +87,6 @@ class Curriculum:
             raise ValueError(f"curriculum state has shape {np.asarray(state['levels']).shape}, "
                              f"this run has {self.levels.shape} (different --envs?)")
         self.levels = np.asarray(state["levels"]).copy()
+        self.active = np.asarray(state.get("active", self.active)).copy()
         self.success_streak = np.asarray(state["success_streak"]).copy()
         self.failure_streak = np.asarray(state["failure_streak"]).copy()

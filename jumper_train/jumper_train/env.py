@@ -70,7 +70,13 @@ class JumperEnv:
             from jumper_sim.terrain import TerrainConfig as SimTerrainConfig, make_playground
 
             tcfg = from_mapping(SimTerrainConfig, cfg.terrain.params)
-            self.playground = make_playground(cfg.terrain.kinds, cfg.curriculum.n_levels, cfg.terrain.seed, tcfg)
+            if cfg.terrain.stones_2d:
+                from .stones2d import make_stones_2d_playground
+
+                self.playground = make_stones_2d_playground(cfg.terrain.kinds, cfg.curriculum.n_levels,
+                                                            cfg.terrain.seed, tcfg)
+            else:
+                self.playground = make_playground(cfg.terrain.kinds, cfg.curriculum.n_levels, cfg.terrain.seed, tcfg)
             height_field = self.playground.height_field
         self.height_field = height_field
         self.backend = make_backend(cfg.backend, self.physics, height_field, self.n, cfg.n_threads)
@@ -91,9 +97,17 @@ class JumperEnv:
 
         self.rewards = RewardManager(cfg.rewards)
         self.terminations = TerminationManager(cfg.terminations)
-        self.curriculum = Curriculum(cfg.curriculum, self.n, self.rng)
         n_kinds = len(cfg.terrain.kinds) if cfg.terrain.kinds else 1
-        self.kind_ids = np.arange(self.n) % n_kinds
+        self.kind_ids = np.arange(self.n) % n_kinds  # task kind of each env (index into terrain.kinds)
+        active = None
+        if cfg.terrain.stones_2d:
+            # playground columns: the other kinds in order, then one T6 column per stone size level (axis 1)
+            others = [k for k in cfg.terrain.kinds if k != "T6_stones"]
+            self._stones_kind = cfg.terrain.kinds.index("T6_stones")
+            self._kind_column = np.array([others.index(k) if k in others else -1 for k in cfg.terrain.kinds])
+            self._first_stones_column = len(others)
+            active = np.column_stack((np.ones(self.n, dtype=bool), self.kind_ids == self._stones_kind))
+        self.curriculum = Curriculum(cfg.curriculum, self.n, self.rng, active)
 
         j = robot.N_JOINTS
         self.default_joint_pos = np.asarray(robot.DEFAULT_JOINT_POS, dtype=np.float64)
@@ -162,9 +176,9 @@ class JumperEnv:
         k = ids.size
         init = self.cfg.init
         if self.playground is not None:
-            level = np.round(self.curriculum.level[ids]).astype(np.int64)
-            xy = self.playground.origins_for(level, self.kind_ids[ids])
-            goal_xy, goal_half = self.playground.goals_for(level, self.kind_ids[ids])
+            row, col = self._tiles(ids)
+            xy = self.playground.origins_for(row, col)
+            goal_xy, goal_half = self.playground.goals_for(row, col)
         else:
             xy = np.zeros((k, 2))
             goal_xy, goal_half = np.zeros((k, 2)), np.zeros((k, 2))
@@ -199,6 +213,16 @@ class JumperEnv:
         self.initial_episode_step[ids] = 0
         if self.history is not None:
             self.history.reset(ids)
+
+    def _tiles(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Playground (row, column) of each env's tile: row = level (2-D stones: gap level), column = kind (2-D
+        stones: the column of the env's stone size level)."""
+        if not self.cfg.terrain.stones_2d:
+            return np.round(self.curriculum.level[ids]).astype(np.int64), self.kind_ids[ids]
+        lv = self.curriculum.levels[ids]
+        kinds = self.kind_ids[ids]
+        col = np.where(kinds == self._stones_kind, self._first_stones_column + lv[:, 1], self._kind_column[kinds])
+        return lv[:, 0].astype(np.int64), col.astype(np.int64)
 
     def _resample_commands(self, ids: np.ndarray) -> None:
         c = self.cfg.commands

@@ -54,3 +54,35 @@ def test_state_round_trip():
     d = make()
     d.load_state_dict(c.state_dict())
     assert (d.levels == c.levels).all() and (d.success_streak == c.success_streak).all()
+
+
+def test_inactive_axis_never_moves():
+    active = np.array([[True, False], [True, True]])
+    c = Curriculum(CurriculumConfig(enabled=True, n_levels=10, axes=2, promote_after=1, demote_after=1), 2,
+                   np.random.default_rng(0), active)
+    for _ in range(3):
+        c.update(np.array([0, 1]), np.array([True, True]), np.array([False, False]))
+    assert c.levels[0].tolist() == [3, 0] and c.level[0] == 3.0  # a 1-D env on a 2-D curriculum
+    assert c.levels[1].tolist() == [2, 1] and c.level[1] == 1.5
+
+
+def test_stepping_stones_2d_tiles(repo_root, small_config):
+    """T6 envs sit on the tile of (gap level, stone size level); T5 envs on their 1-D column."""
+    import dataclasses
+
+    from jumper_train.env import JumperEnv
+
+    cfg = small_config(repo_root, 3, n_envs=4)
+    env_cfg = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=6),
+                                  randomization=dataclasses.replace(cfg.env.randomization, enabled=False))
+    env = JumperEnv(env_cfg, 3, seed=0)
+    pg = env.playground
+    assert pg.kinds[0] == "T5_gap" and pg.kinds[1:] == tuple(f"T6_stones/size{a}" for a in range(6))
+    env.curriculum.levels[:] = [[2, 0], [3, 5], [4, 0], [1, 2]]  # envs 0, 2: T5; envs 1, 3: T6
+    env.reset()
+    xy = env.origin_w[:, :2]
+    assert np.allclose(xy[0], pg.origins_xy_m[2, 0]) and np.allclose(xy[2], pg.origins_xy_m[4, 0])
+    assert np.allclose(xy[1], pg.origins_xy_m[3, 1 + 5]) and np.allclose(xy[3], pg.origins_xy_m[1, 1 + 2])
+    size = pg.tiles[3][1 + 5].features["stone_size_m"]
+    assert size < pg.tiles[3][1].features["stone_size_m"]  # the size column really holds smaller stones
+    assert pg.tiles[3][1 + 5].features["entry_gap_m"] == pg.tiles[3][1].features["entry_gap_m"]
