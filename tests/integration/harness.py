@@ -1,0 +1,301 @@
+"""What the integration tests share: a ROS domain of their own, exported policies, the launched stack and a probe.
+
+The probe is this test process's own DDS participant (an rclpy Context of its own, spun in a thread): it records
+what the nodes publish with the receipt time, publishes what a user or a broken driver would, and calls services.
+Nodes are the installed executables, started like `ros2 run` by scripts/jumper_launch.py.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import math
+import os
+import pathlib
+import sys
+import threading
+import time
+from typing import Any, Callable
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+if str(REPO / "scripts") not in sys.path:
+    sys.path.insert(0, str(REPO / "scripts"))
+
+from jumper_launch import Launcher, LaunchError, resolve_executable  # noqa: E402
+
+# jumper_msgs ControllerStatus.MODE_* (numbers, so that this module imports without the ROS environment)
+PASSIVE, STAND, POLICY, DAMPING = 0, 1, 2, 3
+MODE_NAMES = {PASSIVE: "PASSIVE", STAND: "STAND", POLICY: "POLICY", DAMPING: "DAMPING"}
+
+
+def seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+# -- ROS domains ----------------------------------------------------------------------------------------------------
+def _suite_conftest():
+    """tests/conftest.py, loaded by path (pytest's importlib mode gives it no importable name)."""
+    spec = importlib.util.spec_from_file_location("_jumper_suite_conftest", REPO / "tests" / "conftest.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def lease_domain():
+    """A machine-wide exclusive ROS domain id for a module's shared stack (the same lock files as ros_domain_id)."""
+    lease_class = _suite_conftest()._DomainLease
+    return lease_class(start=1 + (os.getpid() * 7 + int(time.monotonic() * 1e3)) % 100)
+
+
+# -- policies -------------------------------------------------------------------------------------------------------
+def export_stage0_policies(out_dir: pathlib.Path, seeds=(1, 2)) -> list[pathlib.Path]:
+    """Real stage-0 policies from the trainer's exporter (untrained: a fresh actor per seed), one ONNX per seed.
+
+    The trainer's own export path (PolicyModule -> torch.onnx -> contract metadata -> parity check), so the
+    controller gets exactly what `jumper-train export` writes; no training, so it takes seconds.
+    """
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    for sub in ("jumper_train", "jumper_sim", "jumper_policy"):
+        if str(REPO / sub) not in sys.path:
+            sys.path.insert(0, str(REPO / sub))
+    import torch
+
+    torch.set_num_threads(1)
+    from jumper_train.config import load_train_config, with_overrides
+    from jumper_train.export import export_policy
+    from jumper_train.networks import NetworkConfig
+    from jumper_train.runner import Runner
+
+    cfg = with_overrides(load_train_config(REPO / "config" / "train" / "stage0.yaml"), n_envs=2, iterations=1)
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, n_threads=1), checkpoint_every_s=1e9,
+                              network=NetworkConfig(actor_hidden=(64, 64), critic_hidden=(64, 64)))
+    runner = Runner(cfg, out_dir / "run", progress=False)
+    module = runner.policy.policy_module()
+    contract = runner.export_contract()
+    paths = []
+    for seed in seeds:
+        torch.manual_seed(seed)
+        with torch.no_grad():
+            for layer in module.actor:
+                if hasattr(layer, "reset_parameters"):
+                    layer.reset_parameters()
+        paths.append(export_policy(module, contract, out_dir / f"policy_seed{seed}.onnx"))
+    return paths
+
+
+def shipped_policy() -> pathlib.Path | None:
+    """The highest-stage policy shipped under models/policies/stageN/, if any."""
+    found = sorted(REPO.glob("models/policies/stage*/policy.onnx"), key=lambda p: p.parent.name)
+    return found[-1] if found else None
+
+
+# -- the probe ------------------------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Received:
+    rx_wall_s: float  # time.time() at receipt: the clock a controller without use_sim_time stamps with
+    msg: Any
+
+
+class Stream:
+    """Everything one subscription received, in arrival order."""
+
+    def __init__(self, topic: str) -> None:
+        self.topic = topic
+        self._lock = threading.Lock()
+        self._items: list[Received] = []
+
+    def _add(self, msg) -> None:
+        item = Received(time.time(), msg)
+        with self._lock:
+            self._items.append(item)
+
+    def items(self) -> list[Received]:
+        with self._lock:
+            return list(self._items)
+
+    def msgs(self) -> list:
+        return [r.msg for r in self.items()]
+
+    def last(self):
+        with self._lock:
+            return self._items[-1].msg if self._items else None
+
+    def __len__(self) -> int:
+        with self._lock:
+            return len(self._items)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+
+
+class Probe:
+    def __init__(self, domain_id: int, name: str = "integration_probe") -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self._subs: dict[Stream, Any] = {}
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, name="probe", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:  # the context shut down under the executor at close()
+            pass
+
+    def subscribe(self, msg_type, topic: str, qos) -> Stream:
+        stream = Stream(topic)
+        self._subs[stream] = self.node.create_subscription(msg_type, topic, stream._add, qos)
+        return stream
+
+    def unsubscribe(self, stream: Stream) -> None:
+        self.node.destroy_subscription(self._subs.pop(stream))
+
+    def publisher(self, msg_type, topic: str, qos):
+        return self.node.create_publisher(msg_type, topic, qos)
+
+    def call(self, srv_type, name: str, request, timeout_s: float = 20.0):
+        client = self.node.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise AssertionError(f"service {name} not available after {timeout_s} s")
+            future = client.call_async(request)
+            deadline = time.monotonic() + timeout_s
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if not future.done():
+                raise AssertionError(f"no answer from {name} within {timeout_s} s")
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
+    def topic_types(self) -> dict[str, list[str]]:
+        return dict(self.node.get_topic_names_and_types())
+
+    def publisher_nodes(self, topic: str) -> set[str]:
+        return {info.node_name for info in self.node.get_publishers_info_by_topic(topic)}
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str, launcher: Launcher | None = None,
+               period_s: float = 0.02) -> None:
+    """Poll until predicate() holds; a node that died meanwhile fails at once with its log tail."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        if predicate():
+            return
+        if launcher is not None:
+            launcher.check_alive()
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:.0f} s (wall) waiting for {what}")
+        time.sleep(period_s)
+
+
+# -- the stack ------------------------------------------------------------------------------------------------------
+class Stack:
+    """sim_node and controller as separate processes, and the probe's standing subscriptions.
+
+    Standing subscriptions are the low-rate, reliable topics every test reads (modes, episodes, commands, odometry
+    at 50 Hz); the 500 Hz sensor topics are subscribed only by the tests that measure them.
+    """
+
+    def __init__(self, domain_id: int, log_dir: pathlib.Path) -> None:
+        self.domain_id = domain_id
+        self.launcher = Launcher(domain_id=domain_id, log_dir=log_dir)
+        self.probe = Probe(domain_id)
+        self.sim = self.controller = None
+        from jumper_msgs.msg import ControllerStatus, EpisodeStatus, JointCommand
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+        from rosgraph_msgs.msg import Clock
+
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.status = self.probe.subscribe(ControllerStatus, "/controller_status", reliable)
+        self.episodes = self.probe.subscribe(EpisodeStatus, "/episode_status", reliable)
+        self.commands = self.probe.subscribe(JointCommand, "/joint_command", reliable)
+        self.odom = self.probe.subscribe(Odometry, "/odom", qos_profile_sensor_data)
+        self.clock = self.probe.subscribe(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+
+    def start_sim(self, **params):
+        self.sim = self.launcher.start("jumper_sim", "sim_node", params_file=REPO / "config" / "sim.yaml",
+                                       params=params)
+        return self.sim
+
+    def start_controller(self, policy: pathlib.Path | None, **params):
+        if policy is not None:
+            params = {"policy_path": str(policy), **params}
+        self.controller = self.launcher.start("jumper_policy", "controller",
+                                              params_file=REPO / "config" / "controller.yaml", params=params)
+        return self.controller
+
+    # what the probe saw --------------------------------------------------------------------------------------------
+    def sim_time(self) -> float:
+        last = self.clock.last()
+        return -1.0 if last is None else seconds(last.clock)
+
+    def mode(self) -> int | None:
+        last = self.status.last()
+        return None if last is None else last.mode
+
+    def modes_seen(self) -> list[int]:
+        """Mode sequence from ControllerStatus, consecutive repeats removed."""
+        out: list[int] = []
+        for msg in self.status.msgs():
+            if not out or out[-1] != msg.mode:
+                out.append(msg.mode)
+        return out
+
+    def wait(self, predicate, timeout_s: float, what: str) -> None:
+        wait_until(predicate, timeout_s, what, self.launcher)
+
+    def wait_mode(self, mode: int, timeout_s: float = 60.0) -> None:
+        self.wait(lambda: self.mode() == mode, timeout_s,
+                  f"controller mode {MODE_NAMES[mode]} (now {MODE_NAMES.get(self.mode(), self.mode())})")
+
+    def wait_sim_time(self, t_s: float, timeout_s: float = 60.0) -> None:
+        self.wait(lambda: self.sim_time() >= t_s, timeout_s, f"sim time {t_s:.2f} s (now {self.sim_time():.2f} s)")
+
+    def set_mode(self, mode: str):
+        from jumper_msgs.srv import SetMode
+
+        return self.probe.call(SetMode, "/controller/set_mode", SetMode.Request(mode=mode))
+
+    def reset_sim(self, terrain_type: str = "", level: int = 0, seed: int = 0):
+        from jumper_msgs.srv import ResetSim
+
+        return self.probe.call(ResetSim, "/sim/reset", ResetSim.Request(terrain_type=terrain_type, level=level,
+                                                                         seed=seed))
+
+    def close(self) -> None:
+        try:
+            self.launcher.stop_all(timeout_s=10.0)
+        finally:
+            self.probe.close()
+
+
+def command_kind(msg, policy_kp: float, stand_kp: float) -> str:
+    """What produced a JointCommand, from its gains: damping (kp 0), stand (stand_kp) or policy (the contract's kp)."""
+    kp = max(msg.kp) if len(msg.kp) else math.nan
+    if kp == 0.0:
+        return "damping"
+    if math.isclose(kp, stand_kp):
+        return "stand"
+    if math.isclose(kp, policy_kp):
+        return "policy"
+    return f"kp {kp}"
+
+
+__all__ = ["REPO", "Launcher", "LaunchError", "resolve_executable", "Probe", "Stack", "Stream", "command_kind", "export_stage0_policies",
+           "lease_domain", "seconds", "shipped_policy", "wait_until", "PASSIVE", "STAND", "POLICY", "DAMPING",
+           "MODE_NAMES"]
