@@ -56,7 +56,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     kinds = () if terrain == "flat" else (terrain,)
     env_cfg = dataclasses.replace(
         cfg.env, n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
-        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed),
+        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
+                                    stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
         curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
         init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
     env = JumperEnv(env_cfg, contract.stage, seed)
@@ -131,8 +132,9 @@ def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[p
 
 
 def record_video(policy: str | pathlib.Path, path: str | pathlib.Path, seconds: float = 5.0,
-                 terrain: str = "flat", level: int = 0, seed: int = 10_000) -> pathlib.Path | None:
-    """A short GIF/WebP of one robot run by the exported policy (jumper_sim.render; needs MUJOCO_GL=egl)."""
+                 terrain: str | None = None, level: int = 0, seed: int = 10_000) -> pathlib.Path | None:
+    """A short GIF/WebP of one robot run by the exported policy (jumper_sim.render; needs MUJOCO_GL=egl).
+    terrain None: the stage config's first terrain kind (flat for stages 0 and 1)."""
     import onnxruntime as ort
 
     from jumper_sim.render import VideoRecorder
@@ -142,9 +144,12 @@ def record_video(policy: str | pathlib.Path, path: str | pathlib.Path, seconds: 
     policy = pathlib.Path(policy)
     contract = read_from_onnx(policy)
     cfg = load_train_config(CONFIG_DIR / f"stage{contract.stage}.yaml")
+    if terrain is None:
+        terrain = cfg.env.terrain.kinds[0] if cfg.env.terrain.kinds else "flat"
     env_cfg = dataclasses.replace(
         cfg.env, n_envs=1, n_threads=1,
-        terrain=dataclasses.replace(cfg.env.terrain, kinds=() if terrain == "flat" else (terrain,), seed=seed),
+        terrain=dataclasses.replace(cfg.env.terrain, kinds=() if terrain == "flat" else (terrain,), seed=seed,
+                                    stones_2d=cfg.env.terrain.stones_2d and terrain == "T6_stones"),
         curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
         init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
     env = JumperEnv(env_cfg, contract.stage, seed)
