@@ -103,6 +103,11 @@ class Stream:
         self.topic = topic
         self._lock = threading.Lock()
         self._items: list[Received] = []
+        self.subscription = None
+
+    def matched(self) -> int:
+        """Publishers this subscription is matched with (discovery finished on both sides)."""
+        return self.subscription.get_publisher_count()
 
     def _add(self, msg) -> None:
         item = Received(time.time(), msg)
@@ -152,7 +157,7 @@ class Probe:
 
     def subscribe(self, msg_type, topic: str, qos) -> Stream:
         stream = Stream(topic)
-        self._subs[stream] = self.node.create_subscription(msg_type, topic, stream._add, qos)
+        stream.subscription = self._subs[stream] = self.node.create_subscription(msg_type, topic, stream._add, qos)
         return stream
 
     def unsubscribe(self, stream: Stream) -> None:
@@ -238,6 +243,24 @@ class Stack:
         self.controller = self.launcher.start("jumper_policy", "controller",
                                               params_file=REPO / "config" / "controller.yaml", params=params)
         return self.controller
+
+    def start_closed_loop(self, policy: pathlib.Path, sim_params: dict, controller_params: dict,
+                          timeout_s: float = 60.0) -> None:
+        """sim_node (paused) and controller; the sim runs once the probe is matched with both, so the probe sees
+        the controller's first commands and statuses however long discovery takes."""
+        self.start_sim(start_paused=True, **sim_params)
+        self.start_controller(policy, **controller_params)
+
+        def controller_listens(topic: str) -> bool:
+            return any(i.node_name == "controller" for i in self.probe.node.get_subscriptions_info_by_topic(topic))
+
+        self.wait(lambda: all(s.matched() for s in (self.status, self.commands, self.episodes, self.odom, self.clock))
+                  and all(controller_listens(t) for t in ("/clock", "/joint_states", "/imu", "/episode_status")),
+                  timeout_s, "discovery between the probe, sim_node and controller")
+        from std_srvs.srv import SetBool
+
+        reply = self.probe.call(SetBool, "/sim/pause", SetBool.Request(data=False))
+        assert reply.success, reply.message
 
     # what the probe saw --------------------------------------------------------------------------------------------
     def sim_time(self) -> float:

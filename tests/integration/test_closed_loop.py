@@ -44,8 +44,8 @@ def stack(ros_env, policies, tmp_path_factory):
     stack = H.Stack(lease.domain_id, tmp_path_factory.mktemp("closed_loop_logs"))
     stack.contract = contract
     try:
-        stack.start_sim(clock_mode="lockstep", lockstep_period_s=CONTROL_PERIOD_S)
-        stack.start_controller(policies[0], autostart=True, use_sim_time=True, rearm_on_new_episode=True)
+        stack.start_closed_loop(policies[0], dict(clock_mode="lockstep", lockstep_period_s=CONTROL_PERIOD_S),
+                                dict(autostart=True, use_sim_time=True, rearm_on_new_episode=True))
         stack.wait(lambda: stack.mode() is not None and stack.sim_time() > 0.0, 60.0,
                    "the first ControllerStatus and /clock")
         yield stack
@@ -302,3 +302,155 @@ def test_autostart_stands_then_runs_the_policy_at_the_contract_rate(stack, contr
     median_hz, count_hz, text = _rate_report(stamps, 1.0 / CONTROL_PERIOD_S)
     assert abs(count_hz * CONTROL_PERIOD_S - 1.0) <= 0.1 and abs(median_hz * CONTROL_PERIOD_S - 1.0) <= 0.1, text
     assert stack.mode() == H.POLICY
+
+
+# -- bad input --------------------------------------------------------------------------------------------------------
+def _diagnostics_values(msg) -> dict:
+    return {kv.key: kv.value for status in msg.status for kv in status.values}
+
+
+def test_malformed_joint_states_are_rejected_and_the_controller_keeps_running(stack):
+    import json
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    _ensure_policy(stack)
+    diagnostics = stack.probe.subscribe(DiagnosticArray, "/diagnostics",
+                                        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    pub = stack.probe.publisher(JointState, "/joint_states", qos_profile_sensor_data)
+    names = list(stack.contract.joint_names)
+    q = [0.0, 0.9, -1.8] * 4
+
+    def state(names=names, position=q, velocity=(0.0,) * 12):
+        msg = JointState()
+        msg.name, msg.position, msg.velocity = list(names), [float(v) for v in position], [float(v) for v in velocity]
+        return msg
+
+    bad = {  # what a broken driver sends -> the reason the controller must give
+        "unknown name": (state(names=names[:-1] + ["RL_toe_joint"]), "JointState lacks joints ['RL_calf_joint']"),
+        "short arrays": (state(position=q[:11]), "JointState has 12 names but 11 positions"),
+        "NaN": (state(position=[math.nan] + q[1:]), "JointState has non-finite positions or velocities"),
+    }
+    try:
+        for what, (msg, reason) in bad.items():
+            def rejected() -> bool:
+                pub.publish(msg)  # best effort, among the sim's 500 Hz stream: send until one is seen
+                last = diagnostics.last()
+                return last is not None and reason in _diagnostics_values(last).get("last_rejection", "")
+
+            stack.wait(rejected, 30.0, f"the controller's rejection of a JointState with {what} ({reason!r})")
+        values = _diagnostics_values(diagnostics.last())
+        assert json.loads(values["rejected_inputs"]).get("joint_states", 0) >= len(bad), values
+        assert values["callback_errors"] == "0", values
+        # still driven by the sim's good messages: no trip, POLICY goes on, commands keep coming
+        t0 = stack.sim_time()
+        stack.wait_sim_time(t0 + 0.5)
+        assert stack.mode() == H.POLICY, stack.status.last().last_trip_reason
+        assert max(H.seconds(m.header.stamp) for m in stack.commands.msgs()) > t0
+        stack.launcher.check_alive()
+    finally:
+        stack.probe.node.destroy_publisher(pub)
+        stack.probe.unsubscribe(diagnostics)
+
+
+def test_malformed_joint_commands_are_rejected_and_both_nodes_keep_running(stack):
+    import copy
+
+    from jumper_msgs.msg import JointCommand
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    _ensure_policy(stack)
+    good = copy.deepcopy(stack.commands.last())
+    pub = stack.probe.publisher(JointCommand, "/joint_command",
+                                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+
+    def corrupt(**fields) -> JointCommand:
+        msg = copy.deepcopy(good)
+        for name, value in fields.items():
+            setattr(msg, name, value)
+        return msg
+
+    bad = {  # variant -> the reason sim_node must log
+        "unknown name": (corrupt(joint_names=list(good.joint_names[:-1]) + ["RL_toe_joint"]),
+                         "unknown joint names ['RL_toe_joint']"),
+        "wrong length": (corrupt(position=list(good.position[:11])), "position has 11 entries for 12 joint names"),
+        "NaN": (corrupt(position=[math.nan] + list(good.position[1:])), "position contains NaN or Inf"),
+        "negative gains": (corrupt(kp=[-35.0] * 12), "kp has negative gains"),
+    }
+    try:
+        for what, (msg, reason) in bad.items():
+            def logged() -> bool:
+                # sim_node logs rejections 1st, 2nd, 4th, 8th ...; the controller's next command replaces ours in the
+                # depth-1 queue at times: send until this reason shows up
+                pub.publish(msg)
+                return reason in stack.sim.tail(400)
+
+            stack.wait(logged, 30.0, f"sim_node's rejection of a JointCommand with {what} ({reason!r})")
+        t0 = stack.sim_time()
+        stack.wait_sim_time(t0 + 0.5)
+        stack.launcher.check_alive()
+        assert stack.mode() == H.POLICY, stack.status.last().last_trip_reason
+        assert not _terminated(stack), stack.episodes.last()
+        assert "Traceback" not in stack.sim.tail(400) and "Traceback" not in stack.controller.tail(400)
+    finally:
+        stack.probe.node.destroy_publisher(pub)
+
+
+# -- episodes and the e-stop ----------------------------------------------------------------------------------------
+def _status_after(stack, t_s: float) -> list:
+    return [m for m in stack.status.msgs() if H.seconds(m.header.stamp) >= t_s]
+
+
+def test_a_reset_to_another_terrain_sends_the_controller_back_through_stand(stack):
+    _ensure_policy(stack)
+    before = stack.episodes.last().episode_index
+    t_reset = stack.sim_time()
+    reply = stack.reset_sim("T1_balancing", level=1, seed=3)
+    assert reply.success, reply.message
+    stack.wait(lambda: any(m.episode_index == before + 1 and m.terrain_type == "T1_balancing" and m.level == 1
+                           for m in stack.episodes.msgs()), 30.0, "EpisodeStatus of the new episode")
+    stack.wait(lambda: any(m.mode == H.STAND for m in _status_after(stack, t_reset)), 30.0,
+               "STAND after the reset")
+    t_stand = min(H.seconds(m.header.stamp) for m in _status_after(stack, t_reset) if m.mode == H.STAND)
+    stack.wait(lambda: any(m.mode == H.POLICY for m in _status_after(stack, t_stand)), 60.0,
+               "POLICY again after the stand-up")
+    modes = [m.mode for m in _status_after(stack, t_reset)]
+    assert H.DAMPING not in modes, [m.last_trip_reason for m in _status_after(stack, t_reset)]
+    assert f"episode {before + 1}: policy -> stand" in stack.controller.tail(400)
+
+
+def test_the_estop_latches_damping_until_an_explicit_reset(stack):
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Bool
+
+    _ensure_policy(stack)
+    estop = stack.probe.publisher(Bool, "/estop", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    try:
+        t_estop = stack.sim_time()
+        estop.publish(Bool(data=True))
+        stack.wait_mode(H.DAMPING, 30.0)
+        assert "estop" in stack.status.last().last_trip_reason
+        for mode in ("policy", "stand"):
+            reply = stack.set_mode(mode)
+            assert not reply.success, f"set_mode {mode!r} accepted during an e-stop: {reply.message}"
+        estop.publish(Bool(data=False))  # releasing the button is not a reset
+        # nor is a new sim episode, even with rearm_on_new_episode
+        before = stack.episodes.last().episode_index
+        assert stack.reset_sim("plane").success
+        stack.wait(lambda: stack.episodes.last().episode_index == before + 1, 30.0, "the new episode")
+        t_check = stack.sim_time()
+        stack.wait_sim_time(t_check + 1.0)
+        held = _status_after(stack, t_estop)
+        first_damping = next(H.seconds(m.header.stamp) for m in held if m.mode == H.DAMPING)
+        assert {m.mode for m in held if H.seconds(m.header.stamp) >= first_damping} == {H.DAMPING}
+        latched = [m for m in stack.commands.msgs() if H.seconds(m.header.stamp) > first_damping]
+        assert latched and all(max(m.kp) == 0.0 for m in latched), "commands during the e-stop must have kp 0"
+
+        reply = stack.set_mode("reset")
+        assert reply.success, reply.message
+        stack.wait_mode(H.POLICY, 60.0)  # PASSIVE -> STAND -> POLICY by autostart after the reset
+    finally:
+        stack.probe.node.destroy_publisher(estop)
