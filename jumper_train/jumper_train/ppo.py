@@ -77,7 +77,8 @@ class PPO:
     def update(self, storage: RolloutStorage, generator: torch.Generator) -> dict[str, float]:
         cfg = self.cfg
         self.normalize_advantages(storage)
-        sums = {"loss/surrogate": 0.0, "loss/value": 0.0, "loss/entropy": 0.0, "loss/kl": 0.0}
+        sums = {"loss/surrogate": 0.0, "loss/value": 0.0, "loss/entropy": 0.0, "loss/kl": 0.0,
+                "train/learning_rate_mean": 0.0}
         n_updates = 0
         for mb in storage.minibatches(cfg.n_minibatches, cfg.n_epochs, generator):
             dist = self.policy.distribution(mb.obs)
@@ -121,6 +122,8 @@ class PPO:
             sums["loss/value"] += value_loss.item()
             sums["loss/entropy"] += entropy_mean.item()
             sums["loss/kl"] += float(kl)
+            # the adaptive schedule moves the rate every minibatch; the final value alone hides where it sat
+            sums["train/learning_rate_mean"] += self.learning_rate
             n_updates += 1
         out = {k: v / max(n_updates, 1) for k, v in sums.items()}
         out["train/learning_rate"] = self.learning_rate

@@ -49,7 +49,7 @@ def test_unmasked_samples_do_move_the_actor():
     sb = make_storage(0, 0.0, mask_all)
     sb.actions += 5.0
     b.update(sb, torch.Generator().manual_seed(1))
-    diffs = [float((pa - pb).abs().max()) for pa, pb in zip(a.policy.actor.parameters(), b.policy.actor.parameters())]
+    diffs = [(pa - pb).detach().abs().max().item() for pa, pb in zip(a.policy.actor.parameters(), b.policy.actor.parameters())]
     assert max(diffs) > 1e-4
 
 
