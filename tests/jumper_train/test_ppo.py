@@ -71,7 +71,7 @@ def test_ppo_improves_a_one_step_bandit():
     ppo = PPO(policy, PPOConfig(learning_rate=3e-3))
     obs = torch.ones(64, OBS)
     g = torch.Generator().manual_seed(0)
-    err0 = float((policy.action_mean(obs[:1]) - target).square().sum())
+    err0 = (policy.action_mean(obs[:1]) - target).square().sum().item()
     for _ in range(40):
         s = RolloutStorage(1, 64, OBS, OBS, ACT)
         with torch.no_grad():
@@ -82,7 +82,7 @@ def test_ppo_improves_a_one_step_bandit():
                   dones=torch.ones(64), timeout_values=torch.zeros(64), learner_mask=torch.ones(64))
         s.advantages, s.returns = compute_gae(s.rewards, s.values, s.dones, s.timeout_values, torch.zeros(64), 0.99, 0.95)
         ppo.update(s, g)
-    err1 = float((policy.action_mean(obs[:1]) - target).square().sum())
+    err1 = (policy.action_mean(obs[:1]) - target).square().sum().item()
     assert err1 < 0.2 * err0, (err0, err1)
 
 
