@@ -88,6 +88,8 @@ def _video(policy: pathlib.Path, path: pathlib.Path) -> None:
         print(f"video {written}")
     except RenderError as exc:
         print(f"no video: {exc}")
+    except Exception as exc:  # a video is a nicety: never fail a finished training or eval over it
+        print(f"no video: rendering failed: {type(exc).__name__}: {exc}")
 
 
 def cmd_pipeline(args) -> int:
