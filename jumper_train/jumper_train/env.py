@@ -354,7 +354,9 @@ class JumperEnv:
             self.episode_sums[name] += v
         self._accumulate_metrics(state)
 
-        terminal_critic = self._critic_obs(self.observation_inputs())
+        # only time-outs bootstrap from the state they ended in; skip the extra observation build otherwise
+        terminal_critic = (self._critic_obs(self.observation_inputs()) if time_out.any()
+                           else np.zeros((self.n, self.critic_obs_dim), dtype=np.float32))
         episodes = self._finish_episodes(np.flatnonzero(done), failed, succeeded, time_out, state)
 
         self.command_timer -= self.dt
