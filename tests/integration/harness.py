@@ -193,9 +193,12 @@ class Probe:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str, launcher: Launcher | None = None,
-               period_s: float = 0.02) -> None:
-    """Poll until predicate() holds; a node that died meanwhile fails at once with its log tail."""
+def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str | Callable[[], str],
+               launcher: Launcher | None = None, period_s: float = 0.02) -> None:
+    """Poll until predicate() holds; a node that died meanwhile fails at once with its log tail.
+
+    what: the awaited condition in words, or a function giving them (evaluated on timeout, to show the state then).
+    """
     deadline = time.monotonic() + timeout_s
     while True:
         if predicate():
@@ -203,7 +206,8 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float, what: str, launc
         if launcher is not None:
             launcher.check_alive()
         if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:.0f} s (wall) waiting for {what}")
+            raise AssertionError(f"timed out after {timeout_s:.0f} s (wall) waiting for "
+                                 f"{what() if callable(what) else what}")
         time.sleep(period_s)
 
 
@@ -254,9 +258,13 @@ class Stack:
         def controller_listens(topic: str) -> bool:
             return any(i.node_name == "controller" for i in self.probe.node.get_subscriptions_info_by_topic(topic))
 
-        self.wait(lambda: all(s.matched() for s in (self.status, self.commands, self.episodes, self.odom, self.clock))
-                  and all(controller_listens(t) for t in ("/clock", "/joint_states", "/imu", "/episode_status")),
-                  timeout_s, "discovery between the probe, sim_node and controller")
+        listens = ["/joint_states", "/imu", "/episode_status"] + (["/clock"] if controller_params.get("use_sim_time")
+                                                                   else [])
+        streams = (self.status, self.commands, self.episodes, self.odom, self.clock)
+        self.wait(lambda: all(s.matched() for s in streams) and all(controller_listens(t) for t in listens),
+                  timeout_s, lambda: "discovery between the probe, sim_node and controller (matched: "
+                  + ", ".join(f"{s.topic} {s.matched()}" for s in streams) + "; controller listens: "
+                  + ", ".join(f"{t} {controller_listens(t)}" for t in listens) + ")")
         from std_srvs.srv import SetBool
 
         reply = self.probe.call(SetBool, "/sim/pause", SetBool.Request(data=False))
@@ -279,15 +287,16 @@ class Stack:
                 out.append(msg.mode)
         return out
 
-    def wait(self, predicate, timeout_s: float, what: str) -> None:
+    def wait(self, predicate, timeout_s: float, what) -> None:
         wait_until(predicate, timeout_s, what, self.launcher)
 
     def wait_mode(self, mode: int, timeout_s: float = 60.0) -> None:
         self.wait(lambda: self.mode() == mode, timeout_s,
-                  f"controller mode {MODE_NAMES[mode]} (now {MODE_NAMES.get(self.mode(), self.mode())})")
+                  lambda: f"controller mode {MODE_NAMES[mode]} (now {MODE_NAMES.get(self.mode(), self.mode())}; "
+                          f"last trip: {getattr(self.status.last(), 'last_trip_reason', None)!r})")
 
     def wait_sim_time(self, t_s: float, timeout_s: float = 60.0) -> None:
-        self.wait(lambda: self.sim_time() >= t_s, timeout_s, f"sim time {t_s:.2f} s (now {self.sim_time():.2f} s)")
+        self.wait(lambda: self.sim_time() >= t_s, timeout_s, lambda: f"sim time {t_s:.2f} s (now {self.sim_time():.2f} s)")
 
     def set_mode(self, mode: str):
         from jumper_msgs.srv import SetMode
