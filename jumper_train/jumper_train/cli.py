@@ -40,6 +40,7 @@ def _add_stage_parser(sub) -> None:
     p.add_argument("--jump-interval", type=int, metavar="M",
                    help="iterations between guide-patch drops (default: the paper's m = 300 scaled by 4096/N)")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar (logs still go to TensorBoard)")
+    p.add_argument("--no-video", action="store_true", help="skip the GIF of the finished policy")
     p.add_argument("--out", required=True, type=pathlib.Path, help="run directory")
 
 
@@ -72,7 +73,8 @@ def cmd_stage(args) -> int:
     if runner.iteration >= cfg.iterations:
         onnx_path = export_run(ckpt, args.out / "policy.onnx")
         print(f"exported {onnx_path} (verified against torch)")
-        _video(onnx_path, args.out / "policy.gif")
+        if not args.no_video:
+            _video(onnx_path, args.out / "policy.gif")
     print(f"checkpoint {ckpt} at iteration {runner.iteration}")
     return 0
 

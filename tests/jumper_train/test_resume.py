@@ -57,7 +57,7 @@ def test_sigterm_writes_a_checkpoint_that_resumes(repo_root, tmp_path):
     done = ckpt["iteration"]
     resumed = subprocess.run([sys.executable, "-m", "jumper_train.cli", "stage", "0", "--resume",
                               str(out / "checkpoint.pt"), "--iterations", str(done + 1), "--out", str(out),
-                              "--no-progress"], cwd=repo_root, capture_output=True, text=True, timeout=120)
+                              "--no-progress", "--no-video"], cwd=repo_root, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stdout + resumed.stderr
     assert torch.load(out / "checkpoint.pt", weights_only=False)["iteration"] == done + 1
     assert (out / "policy.onnx").is_file()
