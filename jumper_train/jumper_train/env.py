@@ -347,15 +347,24 @@ class JumperEnv:
         time_out = (self.episode_step >= self.max_episode_steps) & ~failed & ~succeeded
         state.terminated, state.succeeded = failed, succeeded
         reward, parts = self.rewards.compute(state)
+        unstable = self.backend.unstable
+        if unstable.any():
+            # a diverged simulation (NaN/Inf state, MuJoCo warning) says nothing about the policy: no reward, no
+            # penalty, no NaN reaching the returns; the env is reset below like any ended episode
+            reward = np.where(unstable, 0.0, reward)
+            parts = {k: np.where(unstable, 0.0, v) for k, v in parts.items()}
         done = failed | succeeded | time_out
 
         self.episode_return += reward
         for name, v in parts.items():
             self.episode_sums[name] += v
         self._accumulate_metrics(state)
+        if unstable.any():
+            for v in self.metric_sums.values():
+                np.nan_to_num(v, copy=False)
 
         # only time-outs bootstrap from the state they ended in; skip the extra observation build otherwise
-        terminal_critic = (self._critic_obs(self.observation_inputs()) if time_out.any()
+        terminal_critic = (np.nan_to_num(self._critic_obs(self.observation_inputs())) if time_out.any()
                            else np.zeros((self.n, self.critic_obs_dim), dtype=np.float32))
         episodes = self._finish_episodes(np.flatnonzero(done), failed, succeeded, time_out, state)
 

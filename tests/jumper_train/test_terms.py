@@ -92,3 +92,24 @@ def test_time_out_is_not_a_failure(repo_root, small_config):
     result = env.step(np.zeros((6, 12)))
     assert result.time_out.all() and result.done.all()
     assert result.reward_terms["termination"].sum() == 0.0
+
+
+def test_a_diverged_simulation_is_reset_without_reward_or_nan(repo_root, small_config):
+    env = make_env(repo_root, small_config)
+    env.reset()
+    qvel = env.backend.qvel
+    qvel[1, :] = 1e9  # blows up the integration of env 1
+    env.backend.set_state(np.array([1]), env.backend.qpos[1:2], qvel[1:2])
+    physics = env.backend.step
+    seen = []
+
+    def step_and_record(q):
+        physics(q)
+        seen.append(env.backend.unstable.copy())
+
+    env.backend.step = step_and_record
+    result = env.step(np.zeros((6, 12)))
+    assert seen[0].tolist() == [False, True, False, False, False, False], "MuJoCo did not flag the divergence"
+    assert result.done[1] and np.isfinite(result.reward).all() and result.reward[1] == 0.0
+    assert np.isfinite(result.obs).all() and np.isfinite(result.critic_obs).all()
+    assert all(np.isfinite(v) for e in result.episodes for k, v in e.items() if isinstance(v, float))
