@@ -211,7 +211,10 @@ class Runner:
         return dataclasses.replace(self.env.contract, provenance=prov)
 
     def _on_signal(self, signum, frame) -> None:
-        # finish the current iteration, then the loop writes the checkpoint and returns
+        # first signal: finish the current iteration, then the loop writes the checkpoint and returns;
+        # a second one means "now": the last periodic checkpoint is still intact (writes are atomic)
+        if self._stop:
+            raise KeyboardInterrupt
         self._stop = True
 
     # ------------------------------------------------------------------------------------------------ display
