@@ -115,7 +115,7 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
             trace.terminations.append((msg.sim_time, msg.termination))
 
     def on_status(msg: ControllerStatus) -> None:
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        t = trace.t[-1] if trace.t else 0.0  # the controller runs on the wall clock: place it at the latest sim time
         if msg.mode != trace.mode_now:
             trace.mode_t.append(t)
             trace.mode.append(msg.mode)
@@ -160,8 +160,8 @@ def plot(trace: Trace, path: Path, title: str) -> None:
         for i, leg in enumerate(("FR", "FL", "RR", "RL")):
             on = [i + 0.8 * c[i] for c in trace.contacts]
             axes[3].step(trace.contact_t, on, where="post", label=leg)
-        axes[3].set_yticks([0, 1, 2, 3], ["FR", "FL", "RR", "RL"])
-        axes[3].set_ylabel("foot contact")
+        axes[3].set_yticks([0.4, 1.4, 2.4, 3.4], ["FR", "FL", "RR", "RL"])
+        axes[3].set_ylabel("foot contact\n(high = touching)")
     else:
         axes[3].text(0.5, 0.5, "no contact data in EpisodeStatus", ha="center", transform=axes[3].transAxes)
     for t, kind in trace.terminations:
@@ -218,19 +218,23 @@ def main(argv=None) -> int:
     launcher = Launcher(domain_id=domain_id, log_dir=out / "logs")
     wall_start = time.monotonic()
     try:
-        sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime"}
+        # the monitor first, so that discovery is done before the nodes publish their first messages
+        ready = threading.Event()
+        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready), daemon=True)
+        mon.start()
+        ready.wait(10.0)
+        sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
+                      "episode_status_rate_hz": 50.0}
         if want_video:
             sim_params["video_path"] = str(video)
         launcher.start("jumper_sim", "sim_node", params_file=REPO / "config" / "sim.yaml", params=sim_params)
         launcher.start("jumper_policy", "controller", params_file=REPO / "config" / "controller.yaml",
                        params={"policy_path": str(policy), "autostart": True})
         launcher.start("jumper_policy", "recorder", params={"output": str(out / "demo.mcap")})
-        ready = threading.Event()
-        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready), daemon=True)
-        mon.start()
-        ready.wait(10.0)
         wait_for(lambda: trace.sim_time > 0.0 or interrupted.is_set(), 60.0, what="the first EpisodeStatus")
         last_print = 0.0
+        tty = sys.stdout.isatty()
+        line_start = "\r" if tty else ""
         while not stop.is_set():
             launcher.check_alive()
             if time.monotonic() - wall_start > args.timeout:
@@ -238,12 +242,12 @@ def main(argv=None) -> int:
                 break
             if trace.sim_time >= args.duration or trace.terminations:
                 break
-            if time.monotonic() - last_print > 0.5:
+            if time.monotonic() - last_print > (0.5 if tty else 2.0):
                 last_print = time.monotonic()
                 dist = "-" if math.isnan(trace.distance_to_goal) else f"{trace.distance_to_goal:5.2f} m"
                 z = f"{trace.base_z[-1]:.2f}" if trace.base_z else "-"
-                print(f"\r  t {trace.sim_time:6.2f} s | mode {MODE_NAMES.get(trace.mode_now, '?'):8s} | "
-                      f"base z {z} m | goal {dist} | trips {len(trace.trips)}   ", end="", flush=True)
+                print(f"{line_start}  t {trace.sim_time:6.2f} s | mode {MODE_NAMES.get(trace.mode_now, '?'):8s} | "
+                      f"base z {z} m | goal {dist} | trips {len(trace.trips)}   ", end="" if tty else "\n", flush=True)
             time.sleep(0.05)
         print(flush=True)
     except (LaunchError, TimeoutError) as exc:

@@ -17,3 +17,7 @@ uint8 TERMINATION_TIME_OUT = 5          # the episode ran its full length
 uint8 termination                       # one of TERMINATION_*
 
 uint32 episode_index               # episodes since the node started, counting from 0
+
+# Feet on the ground, in leg order FR, FL, RR, RL (jumper_sim.robot.LEG_NAMES): contact of the foot sphere with the
+# terrain in the last physics step before this message.
+bool[4] foot_contact               # true: that foot touched the ground

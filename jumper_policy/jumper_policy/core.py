@@ -90,7 +90,7 @@ class Command:
 
 @dataclass
 class TickResult:
-    command: Command
+    command: Command | None  # None: nothing to send (PASSIVE before the first joint state)
     mode: Mode
     compute_s: float
     trip: Trip | None = None
@@ -401,6 +401,12 @@ class ControllerCore:
                     result.refusal = t.message  # autostart keeps asking every tick; the node logs changes only
         elif command is None and self.modes.mode == Mode.POLICY:
             command = self._policy_command(now_s, result)
+        if command is None and self.modes.mode == Mode.PASSIVE and "joint_states" not in self.latest.rx_s:
+            # Nothing is sent before the robot has been heard from: a simulator holds its start pose until the
+            # first command, and a damping command then would let it collapse before STAND could catch it.
+            result.mode = self.modes.mode
+            result.compute_s = time.perf_counter() - start
+            return result
         if command is None:
             command = self._damping()
             if self.modes.mode == Mode.PASSIVE and self.config.autostart:

@@ -296,6 +296,8 @@ class ControllerNode(Node):
         with self._lock:
             result = self.core.tick(now)
         cmd = result.command
+        if cmd is None:  # PASSIVE before the first joint state: nothing to command yet
+            return
         msg = self._cmd
         msg.header.stamp = stamp.to_msg()
         msg.position = cmd.position.tolist()  # lists convert faster than array.array(ndarray) here

@@ -133,12 +133,19 @@ class McapSink:
             self._file.close()
 
 
+def message_class(type_name: str):
+    """The Python class of `pkg/msg/Name` (what rosidl_runtime_py.get_message does; that wheel is not installed)."""
+    import importlib
+
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
 def main(args=None) -> None:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data, QoSProfile
-    from rosidl_runtime_py.utilities import get_message
 
     class Recorder(Node):
         def __init__(self):
@@ -164,7 +171,7 @@ def main(args=None) -> None:
                 type_name = types[0]
                 try:
                     self.sink.add_topic(topic, type_name)
-                    msg_type = get_message(type_name)
+                    msg_type = message_class(type_name)
                 except (MsgDefError, AttributeError, ModuleNotFoundError, ValueError) as exc:
                     self.get_logger().warning(f"not recording {topic}: {exc}")
                     self._subs[topic] = None

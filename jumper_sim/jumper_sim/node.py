@@ -449,6 +449,7 @@ class SimNode(Node):
         msg.distance_to_goal = state.distance_to_goal_m
         msg.termination = int(state.termination)
         msg.episode_index = self.core.episode_index
+        msg.foot_contact = [bool(c) for c in self.core.sim.foot_contact[0]]
         self.status_pub.publish(msg)
         if state.termination != self._last_termination and state.done:
             self.get_logger().info(f"episode {self.core.episode_index} ended: {state.termination.name} "

@@ -91,6 +91,15 @@ def test_autostart_passive_stand_policy(setup):
     assert not np.allclose(policy.position, core.contract.default_joint_pos)  # the policy moves the targets
 
 
+def test_nothing_is_commanded_before_the_first_joint_state(setup):
+    """A simulator holds its start pose until the first command: a damping command before STAND would drop it."""
+    core, robot = setup
+    silent = [core.tick(k * PERIOD) for k in range(5)]
+    assert all(r.command is None and r.mode == Mode.PASSIVE for r in silent)
+    first = run(core, robot, 5 * PERIOD, 1)[0]
+    assert first.command is not None and first.mode == Mode.STAND
+
+
 def test_observation_controller_side_equals_trainer_side(setup, contract):
     """The node's path (JointState by name, ROS xyzw, heightmap messages) gives the trainer's batched observation."""
     core, robot = setup
