@@ -62,8 +62,11 @@ env:
     # lift FR: 1 s more (non_stance_contact_count penalises the extra feet meanwhile). Once the guide is scheduled
     # out, the same 2 s cover the learner's own stand-up.
     - {name: non_stance_foot_contact, params: {grace_steps: 100}}
+# bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
+# iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
-      learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0, critic_on_guide_steps: true}
+      learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0,
+      bf16_autocast: true, critic_on_guide_steps: true}
 # [256, 128, 64] instead of rsl_rl/IsaacLab's [512, 256, 128]: on 2 CPU cores one PPO update of 12.8k samples
 # took 1.0 s instead of 4.5 s (measured, /tmp bench with 2 torch threads), and the update dominates an iteration.
 network: {actor_hidden: [256, 128, 64], critic_hidden: [256, 128, 64], activation: elu, init_noise_std: 1.0}

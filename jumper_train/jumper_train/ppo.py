@@ -11,6 +11,7 @@ import dataclasses
 
 import torch
 from torch import nn
+from torch.distributions import Normal
 
 from .networks import ActorCritic
 from .storage import RolloutStorage
@@ -34,6 +35,10 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     normalize_advantages: bool = True
     critic_on_guide_steps: bool = True
+    # Run the update's matrix products in bfloat16 (CPU autocast; AMX/AVX512-BF16 make it ~1.7x faster here).
+    # Off by default: it keeps rsl_rl's fp32 numerics. On, the new-policy means carry ~0.4 % relative error, i.e.
+    # importance ratios of 1 +- ~0.01 at the first epoch, well inside the 0.2 clip.
+    bf16_autocast: bool = False
 
     def __post_init__(self):
         if self.schedule not in ("adaptive", "fixed"):
@@ -81,10 +86,13 @@ class PPO:
                 "train/learning_rate_mean": 0.0}
         n_updates = 0
         for mb in storage.minibatches(cfg.n_minibatches, cfg.n_epochs, generator):
-            dist = self.policy.distribution(mb.obs)
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16_autocast):
+                mean = self.policy.action_mean(mb.obs)
+                values = self.policy.value(mb.critic_obs)
+            mean, values = mean.float(), values.float()  # distribution, ratios and losses in fp32
+            dist = Normal(mean, self.policy.log_std.exp().expand_as(mean))
             log_prob = dist.log_prob(mb.actions).sum(-1)
             entropy = dist.entropy().sum(-1)
-            values = self.policy.value(mb.critic_obs)
             mask = mb.learner_mask
             new_mean, new_std = dist.mean, dist.stddev
 

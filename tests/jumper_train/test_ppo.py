@@ -90,3 +90,17 @@ def test_adaptive_lr_reacts_to_kl():
     p = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(learning_rate=1e-3, desired_kl=1e-9))
     p.update(make_storage(0), torch.Generator().manual_seed(1))
     assert p.learning_rate < 1e-3  # any real step is a huge KL against a tiny target
+
+
+def test_bf16_update_stays_close_to_fp32():
+    """The optional bfloat16 update moves the policy like the fp32 one (same data, same seed)."""
+    torch.manual_seed(3)
+    a = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(schedule="fixed"))
+    torch.manual_seed(3)
+    b = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(schedule="fixed", bf16_autocast=True))
+    la = a.update(make_storage(0), torch.Generator().manual_seed(1))
+    lb = b.update(make_storage(0), torch.Generator().manual_seed(1))
+    assert abs(la["loss/surrogate"] - lb["loss/surrogate"]) < 0.05
+    obs = torch.randn(16, OBS)
+    with torch.no_grad():
+        assert torch.allclose(a.policy.action_mean(obs), b.policy.action_mean(obs), atol=0.05)
