@@ -60,7 +60,8 @@ def main() -> None:
     ap.add_argument("--envs", type=int, default=512)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--torch-threads", type=int, default=1, help="torch intra-op threads (config torch_threads)")
-    ap.add_argument("--bf16", action="store_true", help="PPO update with bfloat16 autocast (ppo.bf16_autocast)")
+    ap.add_argument("--precision", choices=("config", "fp32", "bf16"), default="config",
+                    help="PPO update precision (default: the stage-0 config's ppo.bf16_autocast)")
     ap.add_argument("--iterations", type=int, default=3, help="timed training iterations (after one warm-up)")
     ap.add_argument("--no-write", action="store_true", help="do not append to bench/RESULTS.md")
     args = ap.parse_args()
@@ -69,7 +70,8 @@ def main() -> None:
     cfg = with_overrides(load_train_config(ROOT / "config/train/stage0.yaml"), n_envs=args.envs, iterations=10**6)
     cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, n_threads=args.threads), checkpoint_every_s=1e9,
                               torch_threads=args.torch_threads,
-                              ppo=dataclasses.replace(cfg.ppo, bf16_autocast=args.bf16))
+                              ppo=cfg.ppo if args.precision == "config"
+                              else dataclasses.replace(cfg.ppo, bf16_autocast=args.precision == "bf16"))
     out = tempfile.mkdtemp(prefix="bench_train_")
     runner = Runner(cfg, out, progress=False)
     env = runner.env
@@ -155,7 +157,7 @@ def main() -> None:
         f"### bench_train.py — {stamp}",
         "",
         f"stage-0 env (flat, Go2, 250 Hz physics x 5 = 50 Hz control), N = {env.n}, {args.threads} MuJoCo threads, "
-        f"{args.torch_threads} torch thread(s), PPO update {'bf16 autocast' if args.bf16 else 'fp32'}, "
+        f"{args.torch_threads} torch thread(s), PPO update {'bf16 autocast' if cfg.ppo.bf16_autocast else 'fp32'}, "
         f"patch {patch} steps ({steps_per_iter} env-steps per iteration), networks {cfg.network.actor_hidden}, "
         f"{n} timed iterations; {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
         f"load average at start {load:.2f} (other processes share the cores).",
