@@ -223,7 +223,7 @@ class Stack:
         self.domain_id = domain_id
         self.launcher = Launcher(domain_id=domain_id, log_dir=log_dir)
         self.probe = Probe(domain_id)
-        self.sim = self.controller = None
+        self.sim = self.controller = self.recorder = None
         from jumper_msgs.msg import ControllerStatus, EpisodeStatus, JointCommand
         from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -248,20 +248,30 @@ class Stack:
                                               params_file=REPO / "config" / "controller.yaml", params=params)
         return self.controller
 
+    def start_recorder(self, output: pathlib.Path, topics: list[str]):
+        self.recorder = self.launcher.start("jumper_policy", "recorder",
+                                            params={"output": str(output), "topics": list(topics)})
+        self.recorder_topics = list(topics)
+        return self.recorder
+
+    def listens(self, node: str, topic: str) -> bool:
+        return any(i.node_name == node for i in self.probe.node.get_subscriptions_info_by_topic(topic))
+
     def start_closed_loop(self, policy: pathlib.Path, sim_params: dict, controller_params: dict,
-                          timeout_s: float = 60.0) -> None:
-        """sim_node (paused) and controller; the sim runs once the probe is matched with both, so the probe sees
-        the controller's first commands and statuses however long discovery takes."""
+                          timeout_s: float = 60.0, also_ready: Callable[[], bool] = lambda: True) -> None:
+        """sim_node (paused) and controller; the sim runs once the probe is matched with both (and also_ready()
+        holds), so the probe sees the controller's first commands and statuses however long discovery takes."""
         self.start_sim(start_paused=True, **sim_params)
         self.start_controller(policy, **controller_params)
 
         def controller_listens(topic: str) -> bool:
-            return any(i.node_name == "controller" for i in self.probe.node.get_subscriptions_info_by_topic(topic))
+            return self.listens("controller", topic)
 
         listens = ["/joint_states", "/imu", "/episode_status"] + (["/clock"] if controller_params.get("use_sim_time")
                                                                    else [])
         streams = (self.status, self.commands, self.episodes, self.odom, self.clock)
-        self.wait(lambda: all(s.matched() for s in streams) and all(controller_listens(t) for t in listens),
+        self.wait(lambda: all(s.matched() for s in streams) and all(controller_listens(t) for t in listens)
+                  and also_ready(),
                   timeout_s, lambda: "discovery between the probe, sim_node and controller (matched: "
                   + ", ".join(f"{s.topic} {s.matched()}" for s in streams) + "; controller listens: "
                   + ", ".join(f"{t} {controller_listens(t)}" for t in listens) + ")")
