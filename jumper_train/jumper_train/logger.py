@@ -18,7 +18,12 @@ class TrainLogger:
             self._writer = SummaryWriter(str(out_dir / "tb"))
         except ImportError:  # tensorboard is in the lock file; without it we still keep the JSON history
             self._writer = None
-        self._jsonl = open(out_dir / "metrics.jsonl", "a")
+        # rewritten from the (checkpointed) history, so a resumed run does not repeat the iterations it lost
+        self._jsonl = open(out_dir / "metrics.jsonl", "w")
+        for row in self.history:
+            self._jsonl.write(json.dumps(row) + "
+")
+        self._jsonl.flush()
 
     def log(self, iteration: int, scalars: dict[str, float]) -> None:
         row = {"iteration": iteration, **{k: float(v) for k, v in scalars.items()}}

@@ -1,3 +1,4 @@
+import json
 import shutil
 import signal
 import subprocess
@@ -60,4 +61,6 @@ def test_sigterm_writes_a_checkpoint_that_resumes(repo_root, tmp_path):
                               "--no-progress", "--no-video"], cwd=repo_root, capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stdout + resumed.stderr
     assert torch.load(out / "checkpoint.pt", weights_only=False)["iteration"] == done + 1
+    rows = [json.loads(line)["iteration"] for line in (out / "metrics.jsonl").read_text().splitlines()]
+    assert rows == list(range(1, done + 2))  # the log continues where the checkpoint was, without repeats
     assert (out / "policy.onnx").is_file()
