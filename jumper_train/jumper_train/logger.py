@@ -21,8 +21,7 @@ class TrainLogger:
         # rewritten from the (checkpointed) history, so a resumed run does not repeat the iterations it lost
         self._jsonl = open(out_dir / "metrics.jsonl", "w")
         for row in self.history:
-            self._jsonl.write(json.dumps(row) + "
-")
+            self._jsonl.write(json.dumps(row) + "\n")
         self._jsonl.flush()
 
     def log(self, iteration: int, scalars: dict[str, float]) -> None:
