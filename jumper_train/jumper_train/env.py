@@ -341,7 +341,7 @@ class JumperEnv:
         self.episode_step += 1
 
         state = self._state()
-        failed, succeeded, _ = self.terminations.compute(state)
+        failed, succeeded, term_hits = self.terminations.compute(state)
         failed |= self.backend.unstable
         succeeded &= ~failed
         time_out = (self.episode_step >= self.max_episode_steps) & ~failed & ~succeeded
@@ -366,7 +366,8 @@ class JumperEnv:
         # only time-outs bootstrap from the state they ended in; skip the extra observation build otherwise
         terminal_critic = (np.nan_to_num(self._critic_obs(self.observation_inputs())) if time_out.any()
                            else np.zeros((self.n, self.critic_obs_dim), dtype=np.float32))
-        episodes = self._finish_episodes(np.flatnonzero(done), failed, succeeded, time_out, state)
+        term_hits = dict(term_hits, unstable=self.backend.unstable.copy(), time_out=time_out)
+        episodes = self._finish_episodes(np.flatnonzero(done), failed, succeeded, time_out, state, term_hits)
 
         self.command_timer -= self.dt
         due = np.flatnonzero(self.command_timer <= 0.0)
@@ -393,7 +394,8 @@ class JumperEnv:
         m["track_vel"] += track_lin_vel_exp(s)
         m["distance"] = np.linalg.norm(s.base_pos_w[:, :2] - self.origin_w[:, :2], axis=1)
 
-    def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState) -> list[dict[str, Any]]:
+    def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState,
+                         term_hits: dict[str, np.ndarray]) -> list[dict[str, Any]]:
         if ids.size == 0:
             return []
         steps = np.maximum(self.episode_step[ids] - self.initial_episode_step[ids], 1)
@@ -421,6 +423,7 @@ class JumperEnv:
                 "P_mono": float(m["mono_contact"][i] / max(m["mono_steps"][i], 1.0)),
                 "T_vel": float(m["track_vel"][i] / steps[k]), "T_reach": float(reach[k]),
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
+                "ended_by": [name for name, hit in term_hits.items() if hit[i]],
             })
         self.curriculum.update(ids, success, failure)
         self._reset_envs(ids)

@@ -172,6 +172,9 @@ class Runner:
                 stats[f"metrics/{key}"] = float(np.mean([e[key] for e in episodes]))
             for name in episodes[0]["terms"]:
                 stats[f"episode_terms/{name}"] = float(np.mean([e["terms"][name] for e in episodes]))
+            # share of finished episodes ended by each termination term (several may fire together)
+            for name in [t for t in env.terminations.names] + ["time_out", "unstable"]:
+                stats[f"termination/{name}"] = float(np.mean([name in e["ended_by"] for e in episodes]))
         return stats
 
     # --------------------------------------------------------------------------------------------- checkpoints
