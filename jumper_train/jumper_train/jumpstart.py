@@ -132,3 +132,37 @@ class GuidePolicy:
         q = np.asarray(self.contract.action_offset) + np.asarray(self.contract.action_scale) * np.clip(
             a_g, -self.contract.action_clip, self.contract.action_clip)
         return ((q - np.asarray(self.learner.action_offset)) / np.asarray(self.learner.action_scale)).astype(np.float32)
+
+
+class JumpStart:
+    """The mixed policy of Alg. 1: per env, the guide's action in the first n_t patches of its episode, the
+    learner's after. With guide None (stage 0, baselines) it passes the learner's actions through."""
+
+    def __init__(self, schedule: JumpStartSchedule, guide: GuidePolicy | None, n_envs: int):
+        self.schedule = schedule
+        self.guide = guide
+        self.n_envs = n_envs
+        if guide is not None:
+            guide.reset_history(n_envs)
+
+    def n_guide_patches(self, iteration: int) -> int:
+        return self.schedule.n_guide_patches(iteration) if self.guide is not None else 0
+
+    def mix(self, iteration: int, env, learner_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(executed actions, guide mask (N,) bool) for the env's current step."""
+        executed = np.array(learner_actions, dtype=np.float64)
+        mask = np.zeros(self.n_envs, dtype=bool)
+        if self.guide is None:
+            return executed, mask
+        keeps_history = self.guide.builder.needs_history  # its history must see every step
+        if self.n_guide_patches(iteration) > 0 or keeps_history:
+            mask = self.schedule.guide_mask(iteration, env.episode_step)
+            if mask.any() or keeps_history:
+                grids = (self.guide.contract.height_grid_body, self.guide.contract.height_grid_foot)
+                guide_actions = self.guide.act(env.observation_inputs(*grids))
+                executed[mask] = guide_actions[mask]
+        return executed, mask
+
+    def episodes_ended(self, done: np.ndarray) -> None:
+        if self.guide is not None and done.any():
+            self.guide.reset_history(self.n_envs, np.flatnonzero(done))

@@ -19,7 +19,7 @@ from .config import TrainConfig, train_config_from_dict
 from .configio import to_dict
 from .env import JumperEnv
 from .gae import compute_gae
-from .jumpstart import GuidePolicy, JumpStartSchedule
+from .jumpstart import GuidePolicy, JumpStart, JumpStartSchedule
 from .logger import TrainLogger
 from .networks import ActorCritic
 from .ppo import PPO
@@ -49,13 +49,9 @@ class Runner:
                              "--guide <previous stage's policy.onnx or checkpoint.pt> (or --baseline scratch)")
         if cfg.baseline in ("pretrained", "dense-pretrained") and guide is None:
             raise ValueError(f"--baseline {cfg.baseline} initialises the learner from --guide; none given")
-        self.guide = None
         self.guide_path = guide
         self.env = JumperEnv(env_cfg, cfg.stage, cfg.seed)
-        if uses_guide:
-            self.guide = GuidePolicy(guide, self.env.contract)
-            self._guide_grids = (self.guide.contract.height_grid_body, self.guide.contract.height_grid_foot)
-            self.guide.reset_history(self.env.n)
+        self.guide = GuidePolicy(guide, self.env.contract) if uses_guide else None
         n, patch = self.env.n, cfg.jumpstart.patch_len
         self.policy = ActorCritic(self.env.obs_dim, self.env.critic_obs_dim, 12, cfg.network)
         if cfg.baseline in ("pretrained", "dense-pretrained"):
@@ -63,6 +59,7 @@ class Runner:
         self.ppo = PPO(self.policy, cfg.ppo)
         self.storage = RolloutStorage(patch, n, self.env.obs_dim, self.env.critic_obs_dim, 12)
         self.schedule = JumpStartSchedule(cfg.jumpstart, n)
+        self.jumpstart = JumpStart(self.schedule, self.guide, n)
         self.generator = torch.Generator().manual_seed(cfg.seed)
         self.iteration = 0
         self.env_steps = 0
@@ -119,7 +116,7 @@ class Runner:
     def collect(self) -> dict[str, float]:
         """One patch (patch_len steps) of every env with the mixed policy; fills the storage."""
         env, cfg = self.env, self.cfg
-        n_guide = self.schedule.n_guide_patches(self.iteration) if self.guide is not None else 0
+        n_guide = self.jumpstart.n_guide_patches(self.iteration)
         reward_sum = np.zeros(env.n)
         term_sums: dict[str, float] = {}
         episodes: list[dict] = []
@@ -132,16 +129,9 @@ class Runner:
                 actions = dist.sample()
                 log_prob = dist.log_prob(actions).sum(-1)
                 values = self.policy.value(critic_obs)
-            executed = actions.numpy().astype(np.float64)
-            guide_mask = np.zeros(env.n, dtype=bool)
-            if self.guide is not None and (n_guide > 0 or self.guide.builder.needs_history):
-                guide_mask = self.schedule.guide_mask(self.iteration, env.episode_step)
-                if guide_mask.any() or self.guide.builder.needs_history:
-                    guide_actions = self.guide.act(env.observation_inputs(*self._guide_grids))
-                    executed[guide_mask] = guide_actions[guide_mask]
+            executed, guide_mask = self.jumpstart.mix(self.iteration, env, actions.numpy())
             result = env.step(executed)
-            if self.guide is not None and result.done.any():
-                self.guide.reset_history(env.n, np.flatnonzero(result.done))
+            self.jumpstart.episodes_ended(result.done)
             timeout_values = torch.zeros(env.n)
             if result.time_out.any():
                 ids = np.flatnonzero(result.time_out)
