@@ -248,14 +248,45 @@ class Stack:
                                               params_file=REPO / "config" / "controller.yaml", params=params)
         return self.controller
 
-    def start_recorder(self, output: pathlib.Path, topics: list[str]):
-        self.recorder = self.launcher.start("jumper_policy", "recorder",
-                                            params={"output": str(output), "topics": list(topics)})
+    def start_recorder(self, output: pathlib.Path, topics: list[str], discovery_period_s: float = 1.0):
+        self.recorder = self.launcher.start("jumper_policy", "recorder", params={
+            "output": str(output), "topics": list(topics), "discovery_period_s": discovery_period_s})
         self.recorder_topics = list(topics)
         return self.recorder
 
     def listens(self, node: str, topic: str) -> bool:
         return any(i.node_name == node for i in self.probe.node.get_subscriptions_info_by_topic(topic))
+
+    def subscription_matches_publishers(self, node: str, topic: str) -> bool:
+        """node subscribes to topic with a reliability every publisher of it can serve (best effort serves all)."""
+        from rclpy.qos import ReliabilityPolicy
+
+        subs = [i for i in self.probe.node.get_subscriptions_info_by_topic(topic) if i.node_name == node]
+        pubs = self.probe.node.get_publishers_info_by_topic(topic)
+        if not subs:
+            return False
+        if subs[0].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT:
+            return True
+        return all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
+
+    def start_recorder_matched(self, output: pathlib.Path, topics: list[str], attempts: int = 3) -> None:
+        """The recorder, subscribed to every topic with a QoS that matches its publishers (which must exist).
+
+        Works around the recorder's QoS race (tests/integration/test_recorder.py): it picks a topic's QoS from the
+        publishers it knows when it first sees the topic. A first discovery pass late enough for every endpoint
+        to be known avoids it mostly; a recorder that still got it wrong is restarted.
+        """
+        for attempt in range(attempts):
+            self.start_recorder(output, topics, discovery_period_s=3.0)
+            self.wait(lambda: all(self.listens("recorder", t) for t in topics), 30.0,
+                      lambda: f"the recorder's subscriptions to {topics}")
+            wrong = [t for t in topics if not self.subscription_matches_publishers("recorder", t)]
+            if not wrong:
+                return
+            self.launcher.stop(self.recorder)
+            self.launcher.processes.remove(self.recorder)
+        raise AssertionError(f"the recorder subscribed to {wrong} with a QoS their publishers cannot serve, "
+                             f"{attempts} times (recorder QoS race)")
 
     def start_closed_loop(self, policy: pathlib.Path, sim_params: dict, controller_params: dict,
                           timeout_s: float = 60.0, also_ready: Callable[[], bool] = lambda: True) -> None:

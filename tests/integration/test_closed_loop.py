@@ -113,7 +113,10 @@ def test_every_topic_exists_with_its_type_publisher_and_qos(stack, node, topics)
         want = ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
         assert {i.qos_profile.reliability for i in infos} == {want}, f"{topic}: QoS {infos[0].qos_profile}"
     def services() -> dict:
-        return dict(stack.probe.node.get_service_names_and_types_by_node(node, "/"))
+        try:
+            return dict(stack.probe.node.get_service_names_and_types_by_node(node, "/"))
+        except Exception:  # rclpy raises NodeNameNonExistentError while the node is not discovered yet
+            return {}
 
     stack.wait(lambda: set(SERVICES[node]) <= set(services()), 30.0, f"{node}'s services {sorted(SERVICES[node])}")
     for name, kind in SERVICES[node].items():

@@ -263,9 +263,9 @@ def recorded_loop(tmp_path_factory):
     rec = out / "loop.mcap"
     try:
         def recorder_ready() -> bool:
-            if stack.recorder is None:  # only now: the recorder picks QoS from the publishers it sees at first
-                stack.start_recorder(rec, RECORDED)
-            return all(stack.listens("recorder", t) for t in RECORDED)
+            if stack.recorder is None:  # once sim_node's publishers exist: the recorder takes its QoS from them
+                stack.start_recorder_matched(rec, RECORDED)
+            return True
 
         stack.start_closed_loop(policies[0], dict(clock_mode="lockstep", lockstep_period_s=0.02),
                                 dict(autostart=True, use_sim_time=True), also_ready=recorder_ready)
