@@ -23,9 +23,11 @@ env:
     - {name: last_action}
     - {name: height_body, clip: 1.0}
     - {name: height_foot, clip: 1.0}
-  # smaller than IsaacLab's 17 x 11 scan: 2 CPU cores sample them every step
-  height_grid_body: {rows: 11, cols: 7, resolution_m: 0.1}
-  height_grid_foot: {rows: 5, cols: 5, resolution_m: 0.05}
+  # the grids sim_node publishes (config/terrain.yaml 'heightmaps'; the controller refuses any other): IsaacLab's
+  # 17 x 11 scan at 0.1 m and 9 x 9 at 0.05 m around the stance foot. Sampling both for 512 envs costs ~5 ms
+  # per step (bench/RESULTS.md, bench_heightmap), about 5 % of an iteration.
+  height_grid_body: {rows: 17, cols: 11, resolution_m: 0.1}
+  height_grid_foot: {rows: 9, cols: 9, resolution_m: 0.05}
   # 5 cm heightfield cells: T3/T4 need no finer grid, and mj_step is 2-3x cheaper than at 2.5 cm (bench/RESULTS.md)
   terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0, params: {resolution_m: 0.05}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}

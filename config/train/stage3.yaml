@@ -24,8 +24,9 @@ env:
     - {name: last_action}
     - {name: height_body, clip: 1.0}
     - {name: height_foot, clip: 1.0}
-  height_grid_body: {rows: 11, cols: 7, resolution_m: 0.1}
-  height_grid_foot: {rows: 5, cols: 5, resolution_m: 0.05}
+  # the grids sim_node publishes (config/terrain.yaml 'heightmaps'); the controller refuses any other
+  height_grid_body: {rows: 17, cols: 11, resolution_m: 0.1}
+  height_grid_foot: {rows: 9, cols: 9, resolution_m: 0.05}
   # T6_stones on the paper's 2-D curriculum (Table IV): axis 0 = gap spacing (entry gap, stone gap), axis 1 =
   # stone size, one playground column per size level; T5_gap uses axis 0 only. 4 m wide tiles keep the
   # 11-column height field at 5.6 M samples (12.5 cm stones need the 2.5 cm grid).
