@@ -125,7 +125,8 @@ class JumperEnv:
         self.episode_sums = {name: np.zeros(self.n) for name in self.rewards.names}
         self.episode_return = np.zeros(self.n)
         self.metric_sums = {k: np.zeros(self.n) for k in ("rear_air", "front_air", "base_contact", "mono_contact",
-                                                          "mono_steps", "track_vel", "distance")}
+                                                          "mono_steps", "track_vel", "distance", "hold_steps",
+                                                          "hold_ok")}
         self.initial_episode_step = np.zeros(self.n, dtype=np.int64)
 
     # ----------------------------------------------------------------------------------------------- set-up
@@ -392,6 +393,10 @@ class JumperEnv:
         m["mono_contact"] += after_grace & np.any(s.foot_contact[:, others], axis=1)
         m["mono_steps"] += after_grace
         m["track_vel"] += track_lin_vel_exp(s)
+        in_window = self.episode_step > self.max_episode_steps - round(mc.hold_window_s / self.dt)
+        pitched = s.body_x_w[:, 2] <= -np.sin(np.radians(mc.hold_min_pitch_deg))
+        m["hold_steps"] += in_window
+        m["hold_ok"] += in_window & pitched & np.all(air[:, REAR_FEET], axis=1)
         m["distance"] = np.linalg.norm(s.base_pos_w[:, :2] - self.origin_w[:, :2], axis=1)
 
     def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState,
@@ -400,7 +405,12 @@ class JumperEnv:
             return []
         steps = np.maximum(self.episode_step[ids] - self.initial_episode_step[ids], 1)
         mc = self.cfg.metrics
-        if self.cfg.commands.type == "velocity":
+        window = round(mc.hold_window_s / self.dt)
+        held = (time_out[ids] & (self.metric_sums["hold_steps"][ids] >= window)
+                & (self.metric_sums["hold_ok"][ids] >= self.metric_sums["hold_steps"][ids]))
+        if self.stage == 0:
+            success = held  # the handstand prior: reached and held over the last hold_window_s
+        elif self.cfg.commands.type == "velocity":
             commanded = np.linalg.norm(self.command[ids, :2], axis=1) * steps * self.dt
             progressed = self.metric_sums["distance"][ids] >= mc.min_progress_fraction * commanded
             success = time_out[ids] & progressed
@@ -422,6 +432,7 @@ class JumperEnv:
                 "P_base": float(m["base_contact"][i] / steps[k]),
                 "P_mono": float(m["mono_contact"][i] / max(m["mono_steps"][i], 1.0)),
                 "T_vel": float(m["track_vel"][i] / steps[k]), "T_reach": float(reach[k]),
+                "H_hold": float(m["hold_ok"][i] / max(m["hold_steps"][i], 1.0)), "handstand_held": bool(held[k]),
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
                 "ended_by": [name for name, hit in term_hits.items() if hit[i]],
             })

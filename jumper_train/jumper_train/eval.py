@@ -17,9 +17,13 @@ Metrics, all normalised to [0, 1] (paper Table II notes) except level and succes
            track_lin_vel kernel, heading frame); velocity stages only.
   T_reach  goal-reaching progress: clip(1 - final distance to the goal / initial distance, 0, 1); terrains with a
            goal only.
+  H_hold   stage 0 only: share of the steps of the episode's last metrics.hold_window_s (5 s) in which the handstand
+           is held: both rear feet off the ground and the body x axis >= metrics.hold_min_pitch_deg (60 deg) below
+           the horizon.
   level    the terrain level evaluated (0-9).
   success  % of episodes that ended without a failure termination and, for velocity stages, covered at least
-           metrics.min_progress_fraction of the commanded distance (goal stages: reached the goal region).
+           metrics.min_progress_fraction of the commanded distance (goal stages: reached the goal region; stage 0:
+           ran the full episode and held the handstand in every step of the last 5 s, H_hold = 1).
 """
 from __future__ import annotations
 
@@ -35,7 +39,7 @@ from jumper_policy.contract import read_from_onnx
 
 from .config import load_train_config
 
-METRICS = ("R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach")
+METRICS = ("R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")
 CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
 MAX_EVAL_ENVS = 512
 
@@ -87,7 +91,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     velocity = contract.command_type == "velocity"
     summary: dict[str, Any] = {}
     for key in METRICS:
-        if key == "T_vel" and not velocity or key == "T_reach" and not kinds or key == "P_mono" and contract.stage == 0:
+        if (key == "T_vel" and not velocity or key == "T_reach" and not kinds
+                or key == "P_mono" and contract.stage == 0 or key == "H_hold" and contract.stage != 0):
             summary[key] = None
             continue
         values = np.array([r[key] for r in records])
@@ -109,8 +114,9 @@ def _fmt(m: dict | None) -> str:
 
 
 def markdown(result: dict[str, Any]) -> str:
-    head = "| stage | terrain | R_rear ↑ | R_front ↑ | P_base ↓ | P_mono ↓ | T_vel ↑ | T_reach ↑ | level | success |"
-    sep = "|" + "---|" * 10
+    head = ("| stage | terrain | R_rear ↑ | R_front ↑ | P_base ↓ | P_mono ↓ | T_vel ↑ | T_reach ↑ | H_hold ↑ | level "
+            "| success |")
+    sep = "|" + "---|" * 11
     m = result["metrics"]
     row = (f"| {result['stage']} | {result['terrain']} | " + " | ".join(_fmt(m[k]) for k in METRICS)
            + f" | {result['level']} | {result['success_pct']['mean']:.0f}% |")

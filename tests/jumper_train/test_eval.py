@@ -8,7 +8,7 @@ def test_eval_writes_paper_metrics_in_range(tmp_path, stage0_policy):
 
     result = evaluate(stage0_policy, terrain="flat", level=0, episodes=3)
     assert result["episodes"] == 3 and result["stage"] == 0
-    for key in ("R_rear", "R_front", "P_base", "T_vel"):
+    for key in ("R_rear", "R_front", "P_base", "T_vel", "H_hold"):
         assert 0.0 <= result["metrics"][key]["mean"] <= 1.0, key
     assert result["metrics"]["P_mono"] is None and result["metrics"]["T_reach"] is None  # not applied at stage 0
     assert 0.0 <= result["success_pct"]["mean"] <= 100.0
@@ -22,3 +22,21 @@ def test_eval_refuses_a_policy_of_another_stage_config(repo_root, stage0_policy)
 
     with pytest.raises(ValueError, match="does not match"):
         evaluate(stage0_policy, episodes=1, config=repo_root / "config/train/stage2.yaml")
+
+
+def test_stage0_success_is_the_handstand_held_over_the_last_5_s(repo_root, small_config):
+    """Issue 6's stage-0 bar: a full episode whose last 5 s all have the rear feet up and the body pitched down."""
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+
+    env = JumperEnv(small_config(repo_root, 0, n_envs=3).env, 0, seed=3)
+    env.reset()
+    window = round(env.cfg.metrics.hold_window_s / env.dt)
+    env.metric_sums["hold_steps"][:] = window
+    env.metric_sums["hold_ok"][:] = [window, window - 1, window]
+    ids = np.arange(3)
+    time_out = np.array([True, True, False])
+    records = env._finish_episodes(ids, ~time_out, np.zeros(3, bool), time_out, env._state(), {})
+    assert [r["success"] for r in records] == [True, False, False]  # held / one step down / fell before the end
+    assert records[0]["H_hold"] == 1.0 and records[1]["H_hold"] < 1.0
