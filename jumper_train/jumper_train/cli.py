@@ -135,6 +135,15 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_card(args) -> int:
+    from .card import make_card
+
+    notes = args.notes.read_text() if args.notes else ""
+    path = make_card(args.run, args.out, args.eval or [], args.train_command, notes)
+    print(f"wrote {path} (+ card.json, policy.onnx, checkpoint.pt, training_curves.png in {args.out})")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     import os
 
@@ -172,8 +181,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"), help="report directory")
     p.add_argument("--video", action="store_true", help="also write a 5 s GIF of one episode")
 
+    p = sub.add_parser("card", help="ship a run: policy.onnx + checkpoint + curves + model card (md + json)")
+    p.add_argument("run", type=pathlib.Path, help="run directory (holds checkpoint.pt)")
+    p.add_argument("--eval", nargs="*", type=pathlib.Path, help="jumper-train eval JSON reports to include")
+    p.add_argument("--command", dest="train_command", required=True,
+                   help="the command line that trained the run, as typed")
+    p.add_argument("--notes", type=pathlib.Path, help="markdown file: what was tried, what was seen")
+    p.add_argument("--out", required=True, type=pathlib.Path, help="e.g. models/policies/stage0")
+
     args = parser.parse_args(argv)
-    handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval}
+    handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as exc:

@@ -41,40 +41,44 @@ class TrainLogger:
         self._jsonl.close()
 
     def plot(self, path: pathlib.Path) -> pathlib.Path | None:
-        """Training curves: mean episode return, length, level, success, per-term episode sums, losses."""
-        if not self.history:
-            return None
-        import matplotlib
+        return plot_history(self.history, path)
 
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
 
-        it = np.array([r["iteration"] for r in self.history])
+def plot_history(history: list[dict], path: pathlib.Path) -> pathlib.Path | None:
+    """Training curves: mean episode return, length, level, success, per-term episode sums, losses."""
+    if not history:
+        return None
+    import matplotlib
 
-        def series(key):
-            return np.array([r.get(key, np.nan) for r in self.history], dtype=float)
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
-        panels = [("episode/return", "mean episode return"), ("episode/length_s", "episode length (s)"),
-                  ("curriculum/level", "mean level"), ("episode/success", "success rate"),
-                  ("jumpstart/guide_patches", "guide patches n_t"), ("perf/env_steps_per_s", "env-steps/s")]
-        term_keys = sorted({k for r in self.history for k in r if k.startswith("episode_terms/")})
-        fig, axes = plt.subplots(2, 4, figsize=(18, 8))
-        for ax, (key, title) in zip(axes.flat, panels):
-            ax.plot(it, series(key))
-            ax.set_title(title)
-            ax.set_xlabel("iteration")
-        ax = axes.flat[6]
-        for k in term_keys:
-            ax.plot(it, series(k), label=k.split("/", 1)[1])
-        ax.set_title("per-term episode sums")
-        if term_keys:
-            ax.legend(fontsize=6)
-        ax = axes.flat[7]
-        for k in ("loss/value", "loss/surrogate", "loss/entropy"):
-            ax.plot(it, series(k), label=k)
-        ax.set_title("losses")
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(path, dpi=80)
-        plt.close(fig)
-        return path
+    it = np.array([r["iteration"] for r in history])
+
+    def series(key):
+        return np.array([r.get(key, np.nan) for r in history], dtype=float)
+
+    panels = [("episode/return", "mean episode return"), ("episode/length_s", "episode length (s)"),
+              ("curriculum/level", "mean level"), ("episode/success", "success rate"),
+              ("jumpstart/guide_patches", "guide patches n_t"), ("perf/env_steps_per_s", "env-steps/s")]
+    term_keys = sorted({k for r in history for k in r if k.startswith("episode_terms/")})
+    fig, axes = plt.subplots(2, 4, figsize=(18, 8))
+    for ax, (key, title) in zip(axes.flat, panels):
+        ax.plot(it, series(key))
+        ax.set_title(title)
+        ax.set_xlabel("iteration")
+    ax = axes.flat[6]
+    for k in term_keys:
+        ax.plot(it, series(k), label=k.split("/", 1)[1])
+    ax.set_title("per-term episode sums")
+    if term_keys:
+        ax.legend(fontsize=6)
+    ax = axes.flat[7]
+    for k in ("loss/value", "loss/surrogate", "loss/entropy"):
+        ax.plot(it, series(k), label=k)
+    ax.set_title("losses")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

@@ -1,0 +1,129 @@
+"""`jumper-train card`: ship a run as a model: policy.onnx, the resumable checkpoint, curves and a model card.
+
+    jumper-train card runs/stage0 --eval runs/stage0/eval/eval_stage0_flat_L0.json \
+        --command "jumper-train stage 0 --out runs/stage0" --notes notes.md --out models/policies/stage0
+
+Everything in the card is read from the run (checkpoint, config, metrics history) and the `jumper-train eval`
+reports given; nothing is typed in by hand except the command line and the free-text notes.
+"""
+from __future__ import annotations
+
+import datetime
+import hashlib
+import json
+import os
+import pathlib
+import platform
+import shutil
+from typing import Any
+
+from .eval import markdown as eval_markdown
+
+
+def machine() -> dict[str, Any]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "system": f"{platform.system()} {platform.release()}",
+            "python": platform.python_version(), "gpu": None}
+
+
+def config_hash(config: dict) -> str:
+    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()
+
+
+def _atomic_copy(src: pathlib.Path, dst: pathlib.Path) -> None:
+    tmp = dst.with_name(dst.name + ".tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_reports: list[str | pathlib.Path],
+              command: str, notes: str = "") -> pathlib.Path:
+    import torch
+
+    from .export import export_run
+    from .logger import plot_history
+
+    run_dir, out = pathlib.Path(run_dir), pathlib.Path(out_dir)
+    ckpt_path = run_dir / "checkpoint.pt"
+    if not ckpt_path.is_file():
+        raise FileNotFoundError(f"{ckpt_path} does not exist: train the run first (jumper-train stage ...)")
+    out.mkdir(parents=True, exist_ok=True)
+    ckpt = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+    config = ckpt["config"]
+    history = ckpt.get("history") or []
+    evals = []
+    for path in eval_reports:
+        report = json.loads(pathlib.Path(path).read_text())
+        report.pop("per_episode", None)
+        evals.append(report)
+
+    _atomic_copy(ckpt_path, out / "checkpoint.pt")
+    export_run(out / "checkpoint.pt", out / "policy.onnx")  # verified against torch as it is written
+    curves = plot_history(history, out / "training_curves.png")
+    train_s = sum(r.get("perf/collect_s", 0.0) + r.get("perf/update_s", 0.0) for r in history)
+    stage = int(config["stage"])
+    card = {
+        "id": f"stage{stage}-{config_hash(config)[:8]}-it{ckpt['iteration']}",
+        "stage": stage,
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": command,
+        "resume": f"jumper-train stage {stage} --resume {out / 'checkpoint.pt'} --out {run_dir}"
+                  + (f" --guide {ckpt['guide']}" if ckpt.get("guide") else ""),
+        "guide": ckpt.get("guide"),
+        "seed": config.get("seed"),
+        "iterations": int(ckpt["iteration"]),
+        "iterations_planned": config.get("iterations"),
+        "env_steps": int(ckpt["env_steps"]),
+        "n_envs": config["env"]["n_envs"],
+        "training_time_s": round(train_s, 1),
+        "machine": machine(),
+        "config_sha256": config_hash(config),
+        "config": config,
+        "evaluation": evals,
+        "files": {"policy": "policy.onnx", "checkpoint": "checkpoint.pt",
+                  "curves": curves.name if curves else None},
+        "notes": notes,
+    }
+    (out / "card.json").write_text(json.dumps(card, indent=1))
+    (out / "card.md").write_text(card_markdown(card))
+    return out / "card.md"
+
+
+def card_markdown(card: dict[str, Any]) -> str:
+    m = card["machine"]
+    hours = card["training_time_s"] / 3600.0
+    lines = [
+        f"# Model card: stage {card['stage']} policy `{card['id']}`",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| trained with | `{card['command']}` |",
+        f"| guide | {card['guide'] or 'none (plain PPO)'} |",
+        f"| seed | {card['seed']} |",
+        f"| iterations | {card['iterations']} of {card['iterations_planned']} planned |",
+        f"| env steps | {card['env_steps']:,} ({card['n_envs']} envs) |",
+        f"| training time | {hours:.2f} h (sum of iteration times) |",
+        f"| machine | {m['cpu']}, {m['cores']} cores, {m['system']}, no GPU |",
+        f"| config sha256 | `{card['config_sha256'][:16]}` (full config in card.json) |",
+        f"| resume | `{card['resume']}` |",
+        f"| created | {card['created']} |",
+        "",
+        "## Evaluation (`jumper-train eval`, held-out seeds)",
+        "",
+    ]
+    if not card["evaluation"]:
+        lines.append("No evaluation report was given.")
+    for report in card["evaluation"]:
+        lines += [eval_markdown(report), ""]
+    if card["files"]["curves"]:
+        lines += ["## Training curves", "", f"![training curves]({card['files']['curves']})", ""]
+    if card["notes"]:
+        lines += ["## Notes: what we tried and what we saw", "", card["notes"].strip(), ""]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,25 @@
+"""`jumper-train card` ships a run: a verified ONNX, the resumable checkpoint, curves and a card built from the run."""
+
+import json
+import pathlib
+
+from jumper_policy.contract import read_from_onnx
+
+
+def test_card_is_built_from_the_run_and_its_eval(tmp_path, stage0_policy):
+    from jumper_train.card import make_card
+    from jumper_train.eval import evaluate, write_report
+
+    run = pathlib.Path(stage0_policy).parent
+    json_path, _ = write_report(evaluate(stage0_policy, episodes=2), tmp_path / "eval")
+    out = tmp_path / "models" / "stage0"
+    md = make_card(run, out, [json_path], "jumper-train stage 0 --out run", notes="tried: nothing yet")
+
+    card = json.loads((out / "card.json").read_text())
+    assert card["stage"] == 0 and card["iterations"] == 1 and card["env_steps"] > 0
+    assert card["command"] == "jumper-train stage 0 --out run" and card["notes"] == "tried: nothing yet"
+    assert card["evaluation"][0]["episodes"] == 2 and "per_episode" not in card["evaluation"][0]
+    assert read_from_onnx(out / "policy.onnx").stage == 0  # exported (and parity-checked) from the copy
+    assert (out / "checkpoint.pt").stat().st_size > 0 and (out / "training_curves.png").stat().st_size > 0
+    text = md.read_text()
+    assert "| 0 | flat |" in text and card["id"] in text and "--resume" in card["resume"]
