@@ -249,8 +249,10 @@ class Stack:
         return self.controller
 
     def start_recorder(self, output: pathlib.Path, topics: list[str], discovery_period_s: float = 1.0):
-        self.recorder = self.launcher.start("jumper_policy", "recorder", params={
-            "output": str(output), "topics": list(topics), "discovery_period_s": discovery_period_s})
+        params = {"output": str(output), "discovery_period_s": discovery_period_s}
+        if topics:  # none: every topic (an empty list parameter has no type for rclpy)
+            params["topics"] = list(topics)
+        self.recorder = self.launcher.start("jumper_policy", "recorder", params=params)
         self.recorder_topics = list(topics)
         return self.recorder
 
