@@ -145,7 +145,7 @@ def main(args=None) -> None:
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
-    from rclpy.qos import qos_profile_sensor_data, QoSProfile
+    from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
     class Recorder(Node):
         def __init__(self):
@@ -168,6 +168,9 @@ def main(args=None) -> None:
                     continue
                 if topic.startswith("/rosout") or topic == "/parameter_events":
                     continue
+                publishers = self.get_publishers_info_by_topic(topic)
+                if not publishers:
+                    continue  # seen through a subscriber only: wait for a publisher to pick a compatible QoS
                 type_name = types[0]
                 try:
                     self.sink.add_topic(topic, type_name)
@@ -176,16 +179,12 @@ def main(args=None) -> None:
                     self.get_logger().warning(f"not recording {topic}: {exc}")
                     self._subs[topic] = None
                     continue
-                qos = qos_profile_sensor_data if self._is_best_effort(topic) else QoSProfile(depth=50)
+                # a reliable subscription never matches a best-effort publisher; a best-effort one matches both
+                best_effort = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in publishers)
+                qos = qos_profile_sensor_data if best_effort else QoSProfile(depth=50)
                 self._subs[topic] = self.create_subscription(
                     msg_type, topic, lambda data, t=topic: self.sink.write(t, data), qos, raw=True
                 )
-
-        def _is_best_effort(self, topic: str) -> bool:
-            from rclpy.qos import ReliabilityPolicy
-
-            infos = self.get_publishers_info_by_topic(topic)
-            return any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
 
     rclpy.init(args=args)
     node = Recorder()

@@ -1,23 +1,20 @@
-"""The recorder between real nodes: what it records depends on discovery order.
+"""The recorder between real nodes: what it records must not depend on discovery order.
 
-It picks each topic's QoS once, from the publishers it sees when it first finds the topic. A topic it finds through
-a subscriber only (the controller listening to /joint_states before sim_node is known) gets a RELIABLE
-subscription, which never matches sim_node's best-effort publisher: nothing of it is recorded.
+A topic first seen through a subscriber only (the controller listening to /joint_states before sim_node is known)
+must still be recorded once its best-effort publisher appears: the recorder subscribes only when a publisher exists
+and takes the QoS from it (a RELIABLE subscription would never match sim_node's best-effort sensors).
 """
 
 from __future__ import annotations
 
 import re
+import time
 
 import pytest
 
 import harness as H
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "recorder defect (jumper_policy/recorder.py Recorder._discover): QoS chosen once, when the topic is first seen; "
-    "seen through a subscriber only -> RELIABLE subscription, incompatible with sim_node's best-effort "
-    "/joint_states, 0 messages recorded. Requested in /tmp/agent_status/requests.md"))
 def test_recorder_records_a_sensor_topic_whose_publisher_appears_late(ros_env, tmp_path):
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
@@ -28,7 +25,10 @@ def test_recorder_records_a_sensor_topic_whose_publisher_appears_late(ros_env, t
         # a listener first (as the controller is), so the topic exists before its publisher
         stack.probe.subscribe(JointState, "/joint_states", qos_profile_sensor_data)
         stack.start_recorder(tmp_path / "late.mcap", ["/joint_states"])
-        stack.wait(lambda: stack.listens("recorder", "/joint_states"), 30.0, "the recorder's /joint_states subscription")
+        # the recorder sees the topic through the listener alone: it must wait for the publisher's QoS
+        stack.wait(lambda: "/joint_states" in dict(stack.probe.node.get_topic_names_and_types()), 30.0,
+                   "the listener's /joint_states topic")
+        time.sleep(2.0)  # several of the recorder's 1 s discovery rounds with no publisher yet
         stack.start_sim(clock_mode="lockstep")
         stack.wait_sim_time(1.0, 60.0)
         assert stack.launcher.stop(stack.recorder, timeout_s=20.0) == 0
