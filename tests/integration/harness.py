@@ -272,17 +272,18 @@ class Stack:
         return all(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE for p in pubs)
 
     def start_recorder_matched(self, output: pathlib.Path, topics: list[str], attempts: int = 3) -> None:
-        """The recorder, subscribed to every topic with a QoS that matches its publishers (which must exist).
+        """The recorder, subscribed with a QoS that matches the publishers to every one of `topics` that has one.
 
-        Works around the recorder's QoS race (tests/integration/test_recorder.py): it picks a topic's QoS from the
-        publishers it knows when it first sees the topic. A first discovery pass late enough for every endpoint
-        to be known avoids it mostly; a recorder that still got it wrong is restarted.
+        The recorder subscribes to a topic once it knows a publisher of it and takes the QoS from there; an older
+        one picked the QoS at first sight, so one that got it wrong is restarted (tests/integration/test_recorder.py
+        has the case).
         """
+        published = [t for t in topics if self.probe.node.get_publishers_info_by_topic(t)]
         for attempt in range(attempts):
-            self.start_recorder(output, topics, discovery_period_s=3.0)
-            self.wait(lambda: all(self.listens("recorder", t) for t in topics), 30.0,
-                      lambda: f"the recorder's subscriptions to {topics}")
-            wrong = [t for t in topics if not self.subscription_matches_publishers("recorder", t)]
+            self.start_recorder(output, topics)
+            self.wait(lambda: all(self.listens("recorder", t) for t in published), 30.0,
+                      lambda: f"the recorder's subscriptions to {published}")
+            wrong = [t for t in published if not self.subscription_matches_publishers("recorder", t)]
             if not wrong:
                 return
             self.launcher.stop(self.recorder)

@@ -30,7 +30,12 @@ def test_recorder_records_a_sensor_topic_whose_publisher_appears_late(ros_env, t
                    "the listener's /joint_states topic")
         time.sleep(2.0)  # several of the recorder's 1 s discovery rounds with no publisher yet
         stack.start_sim(clock_mode="lockstep")
-        stack.wait_sim_time(1.0, 60.0)
+        stack.wait(lambda: stack.listens("recorder", "/joint_states"), 30.0,
+                   "the recorder's /joint_states subscription once sim_node publishes")
+        stack.wait(lambda: stack.subscription_matches_publishers("recorder", "/joint_states"), 10.0,
+                   "a recorder QoS that sim_node's publisher can serve")
+        t0 = stack.sim_time()
+        stack.wait_sim_time(t0 + 1.0, 60.0)
         assert stack.launcher.stop(stack.recorder, timeout_s=20.0) == 0
         log = stack.recorder.tail()
     finally:
