@@ -225,8 +225,6 @@ def main(argv=None) -> int:
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
                       "episode_status_rate_hz": 50.0}
-        if want_video:
-            sim_params["video_path"] = str(video)
         launcher.start("jumper_sim", "sim_node", params_file=REPO / "config" / "sim.yaml", params=sim_params)
         launcher.start("jumper_policy", "controller", params_file=REPO / "config" / "controller.yaml",
                        params={"policy_path": str(policy), "autostart": True})
@@ -259,8 +257,7 @@ def main(argv=None) -> int:
         return 1
     finally:
         stop.set()
-        # sim_node writes the video on its way out: give it the time that takes
-        launcher.stop_all(timeout_s=90.0 if want_video else 10.0)
+        launcher.stop_all(timeout_s=10.0)
 
     reached = any(kind == 4 for _, kind in trace.terminations)
     falls = sum(1 for _, kind in trace.terminations if kind in (1, 2, 3))
@@ -274,6 +271,12 @@ def main(argv=None) -> int:
         "interrupted": interrupted.is_set(),
     }
     plot(trace, out / "demo.png", f"stage {stage} policy on {terrain} level {level}")
+    if want_video and not interrupted.is_set():
+        try:
+            n = render_video(out / "demo.mcap", video, terrain, level, args.seed)
+            print(f"demo: video of {n} frames from the recording")
+        except Exception as exc:  # a missing GL backend must not cost the rest of the demo's results
+            print(f"demo: no video ({type(exc).__name__}: {exc})", file=sys.stderr)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print("demo summary")
     for key, value in summary.items():
@@ -281,6 +284,50 @@ def main(argv=None) -> int:
     print(f"  files: {out / 'demo.png'}, {out / 'demo.mcap'}" + (f", {video}" if video.exists() else "")
           + f", {out / 'summary.json'}, logs in {out / 'logs'}/")
     return 130 if interrupted.is_set() else 0
+
+
+def render_video(recording: Path, path: Path, terrain: str, level: int, seed: int, fps: float = 10.0) -> int:
+    """Video of the run, rendered after it from the recorded /odom and /joint_states on the same terrain.
+
+    Rendering costs ~0.15-0.2 s a frame on these CPUs: done inside sim_node it would stall a real-time loop, so
+    the demo renders from the MCAP once the loop has stopped.
+    """
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+    from mcap_ros2.reader import read_ros2_messages
+
+    from jumper_sim.config import SimConfig
+    from jumper_sim.physics import RobotSim
+    from jumper_sim.render import VideoRecorder
+
+    sim = RobotSim(SimConfig(), kind=terrain, level=level, seed=seed)
+    model = sim.sim.model
+    data = mujoco.MjData(model)
+    joint_qpos = {}
+    odom, joints = [], []
+    for view in read_ros2_messages(str(recording), topics=["/odom", "/joint_states"]):
+        msg = view.ros_msg
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        (odom if view.channel.topic == "/odom" else joints).append((t, msg))
+    if not odom or not joints:
+        raise RuntimeError(f"{recording} holds no /odom or /joint_states messages")
+    recorder = VideoRecorder(model, path, fps=fps)
+    j = 0
+    for t, o in odom:
+        while j + 1 < len(joints) and joints[j + 1][0] <= t:
+            j += 1
+        js = joints[j][1]
+        p, q = o.pose.pose.position, o.pose.pose.orientation
+        data.qpos[:7] = (p.x, p.y, p.z, q.w, q.x, q.y, q.z)
+        for name, angle in zip(js.name, js.position):
+            if name not in joint_qpos:
+                joint_qpos[name] = model.joint(name).qposadr[0]
+            data.qpos[joint_qpos[name]] = angle
+        mujoco.mj_forward(model, data)
+        recorder.maybe_capture(model, data, t - odom[0][0])
+    n = len(recorder._frames)
+    recorder.close()
+    return n
 
 
 def _egl_available() -> bool:
