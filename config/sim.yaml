@@ -62,7 +62,7 @@ sim_node:
         stance_leg: FL           # the designated stance foot (foot heightmap centre)
         allowed_feet: [FR, FL, RR, RL]   # feet allowed to touch the ground; others are forbidden contacts
         min_base_height_m: 0.08  # base height above the terrain below it
-        min_up_z: 0.0            # world z of the body up axis (0: lying on its side)
+        min_up_z: -0.25          # world z of the body up axis; a handstand has ~0, so 0 would end it (trainer: -0.25)
         forbidden_contact: true  # base, hips, thighs, calves touching the ground end the episode
         bounds_m: 0.0            # > 0: |x|, |y| from the start beyond this ends the episode (terrains: their edges)
         time_out_s: 0.0          # > 0: episode length limit

@@ -189,6 +189,8 @@ def main(argv=None) -> int:
                         help="offscreen video: auto = when an EGL display is available")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit in s")
+    parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="extra sim_node parameter, e.g. sim.physics.timestep_s:=0.004 (repeatable)")
     args = parser.parse_args(argv)
 
     policy = find_policy(args.policy)
@@ -225,6 +227,11 @@ def main(argv=None) -> int:
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
                       "episode_status_rate_hz": 50.0}
+        for item in args.sim_param:
+            name, sep, value = item.partition(":=")
+            if not sep:
+                raise SystemExit(f"demo: --sim-param {item!r} is not NAME:=VALUE")
+            sim_params[name] = value
         launcher.start("jumper_sim", "sim_node", params_file=REPO / "config" / "sim.yaml", params=sim_params)
         launcher.start("jumper_policy", "controller", params_file=REPO / "config" / "controller.yaml",
                        params={"policy_path": str(policy), "autostart": True})

@@ -104,7 +104,7 @@ class TerminationConfig:
     stance_leg: str = "FL"
     allowed_feet: tuple[str, ...] = ("FR", "FL", "RR", "RL")
     min_base_height_m: float = 0.08
-    min_up_z: float = 0.0
+    min_up_z: float = -0.25  # the trainer's rule in every stage: a handstand has the up axis horizontal (z ~ 0)
     forbidden_contact: bool = True
     bounds_m: float = 0.0
     time_out_s: float = 0.0
