@@ -7,8 +7,10 @@ policy observes of /heightmap/*, /odom, /cmd_vel, /goal_pose) and its output /jo
 whose gains are the policy's (kp, kd of its contract) was a POLICY tick; for each one the replay rebuilds the
 observation from the latest input of every kind logged before that command, with the controller's own code
 (ControllerCore: the same input checks, ObservationBuilder and history), last_action recovered from the previous
-recorded command (zeros where a POLICY segment starts, as the controller resets it there), runs the ONNX policy, maps
-and limits the action as the controller does, and reports |replayed - recorded| per joint. Exit code 0 when the
+recorded command (zeros where a POLICY segment starts, as the controller resets it there; the previous tick's own
+raw action where that tick replayed exactly, because the action clip and the supervisor's limits make the sent
+target differ from offset + scale * action), runs the ONNX policy, maps and limits the action as the controller
+does, and reports |replayed - recorded| per joint. Exit code 0 when the
 largest difference is within --tolerance, 1 above it, 2 when the replay cannot run (bad file, refused policy).
 
 What remains with the very policy that drove the recording is timing: "latest" means latest in the recording's
@@ -16,8 +18,10 @@ log-time order (when the recorder received it), while the controller used whatev
 wire when its tick ran. Under a lockstep sim the sensor messages of a whole control period arrive as one burst just
 before the period's /clock, and the controller often ticks while it is still working through that burst: it used a
 sample 0-10 ms old (measured on this stack: the newest one in about a third of the ticks). Such a tick differs by
-the policy's response to those few ms of motion (1e-5..1e-4 rad for a robot standing still); the others replay bit
-for bit, and a different policy or observation builder differs on every tick.
+the policy's response to those few ms of motion: 1e-5..1e-4 rad for a robot standing still, up to 0.2 rad for a
+trained stage-0 policy swinging into its handstand. The others replay bit for bit, and a different policy or
+observation builder differs on every tick. (A recording can only replay exactly if it says which sample each
+tick used, e.g. a command stamped with its JointState's stamp.)
 """
 
 from __future__ import annotations
@@ -157,6 +161,7 @@ class _Replayer:
         }
         self.command_topic = t.joint_command
         self.previous_target: np.ndarray | None = None  # the last recorded command, if it was a POLICY tick
+        self.previous_exact_action: np.ndarray | None = None  # its raw action, if that tick replayed exactly
         self.stamps: list[float] = []
         self.diffs: list[np.ndarray] = []
         self.segments = 0
@@ -198,16 +203,21 @@ class _Replayer:
         is_policy = (kp is not None and kd is not None and recorded is not None
                      and np.array_equal(kp, self.kp) and np.array_equal(kd, self.kd))
         if not is_policy:
-            self.previous_target = None
+            self.previous_target = self.previous_exact_action = None
             return
         core = self.core
         if self.previous_target is None:  # POLICY starts here: the controller zeroes last_action, resets history
             self.segments += 1
             core.last_action = np.zeros(self.contract.n_joints)
             core.history.reset()
+        elif self.previous_exact_action is not None:
+            # the previous tick replayed bit for bit, so its raw action is the controller's, even where the action
+            # clip or the supervisor's limits moved the target it sent
+            core.last_action = self.previous_exact_action
         else:  # invert q* = offset + scale * a; exact unless the action clip or the supervisor's limits acted
             core.last_action = (self.previous_target - core.action_map.offset) / core.action_map.scale
         self.previous_target = recorded
+        self.previous_exact_action = None
         lt = core.latest
         missing = [name for name in core.needed if getattr(lt, _LATEST_FIELD[name]) is None]
         if missing:
@@ -219,8 +229,11 @@ class _Replayer:
         limited = core.supervisor.limit_command(target, lt.joint_pos, lt.joint_vel, self.kp, self.kd)
         if limited.n_position_clamped or limited.n_torque_clamped:
             self.limited += 1
+        diff = np.abs(limited.position - recorded)
+        if diff.max() <= EXACT_RAD:
+            self.previous_exact_action = action.astype(np.float64)  # as the controller keeps it
         self.stamps.append(_stamp_s(m.header.stamp))
-        self.diffs.append(np.abs(limited.position - recorded))
+        self.diffs.append(diff)
 
     def feed(self, topic: str, log_time_ns: int, msg) -> None:
         if topic == self.command_topic:

@@ -304,3 +304,17 @@ def test_recorded_closed_loop_does_not_replay_with_another_policy(recorded_loop)
     assert "EXCEEDED" in proc.stdout
     report = replay_tool.replay(rec, other)
     assert report.exact_ticks == 0 and report.median_abs_rad > 1e-3, report.table()
+
+
+def test_targets_the_supervisor_limited_still_replay_exactly(tmp_path, contract_factory, linear_policy_writer):
+    """With a large action scale most targets leave the joint range (or the torque limit): the sent command is then
+    not offset + scale * action, so last_action cannot be recovered from it; the replay carries the previous
+    tick's own action instead, which is the controller's as long as that tick replayed exactly."""
+    contract = contract_factory(action_scale=(3.0,) * 12)
+    policy = tmp_path / "wide.onnx"
+    linear_policy_writer(policy, contract, seed=3)
+    rec = tmp_path / "loop.mcap"
+    record_synthetic_loop(rec, policy, contract)
+    report = replay_tool.replay(rec, policy)
+    assert report.limited_ticks > report.n_ticks // 2, report.summary()
+    assert report.max_abs_rad == 0.0, report.table()
