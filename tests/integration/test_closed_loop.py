@@ -12,7 +12,6 @@ All times asserted are sim times from header stamps; wall-clock limits are only 
 from __future__ import annotations
 
 import math
-import statistics
 
 import numpy as np
 import pytest
