@@ -90,6 +90,7 @@ def sample_messages():
         distance_to_goal=1.375,
         termination=EpisodeStatus.TERMINATION_FORBIDDEN_CONTACT,
         episode_index=42,
+        foot_contact=[True, False, True, False],
     )
     return {
         "HeightMap": height_map,

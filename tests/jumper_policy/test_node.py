@@ -171,7 +171,11 @@ def test_rate_autostart_and_damping_when_sensors_stop(launcher, robot, tmp_path,
     start = len(robot.commands)
     time.sleep(2.0)
     window = robot.commands[start:]
-    assert 80 <= len(window) <= 110, f"{len(window)} commands in 2 s at 50 Hz"
+    # the rate is read off the command stamps (the controller's own clock); the count only shows that commands keep
+    # coming (a starved 2-core machine delivers fewer than 100 in 2 s of wall time, never more than ~110)
+    assert 40 <= len(window) <= 110, f"{len(window)} commands in 2 s at 50 Hz"
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for _, m in window])
+    assert abs(np.median(np.diff(stamps)) - 0.02) < 0.002, np.diff(stamps)
     last = window[-1][1]
     assert list(last.joint_names) == list(contract_factory().joint_names)
     assert np.allclose(last.kp, 35.0) and all(math.isfinite(v) for v in last.position)
