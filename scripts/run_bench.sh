@@ -27,3 +27,6 @@ if [[ ${#failed[@]} -gt 0 ]]; then
   echo "run_bench: failed: ${failed[*]}" >&2
   exit 1
 fi
+# one table of every benchmark's latest figures (appended to bench/RESULTS.md as a summary section)
+echo "=== summary"
+scripts/with_ros.sh python bench/_summary.py
