@@ -40,12 +40,17 @@ def stack(ros_env, policies, tmp_path):
         lease.close()
 
 
-def test_killing_the_sim_puts_the_controller_in_damping_within_the_staleness_threshold(stack):
+def test_killing_the_sim_puts_the_controller_in_damping_within_the_staleness_threshold(stack, policies):
+    import yaml
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState
 
-    contract_period = 0.02
-    limit_s = STALE_PERIODS * contract_period
+    from jumper_policy.contract import read_from_onnx
+
+    contract = read_from_onnx(policies[0])
+    stand_kp = yaml.safe_load((H.REPO / "config" / "controller.yaml").read_text())["controller"]["ros__parameters"][
+        "stand_kp"]
+    limit_s = STALE_PERIODS * contract.control_period_s
     sensors = [stack.probe.subscribe(JointState, "/joint_states", qos_profile_sensor_data),
                stack.probe.subscribe(Imu, "/imu", qos_profile_sensor_data)]
     stack.wait_mode(H.POLICY, 90.0)
@@ -63,7 +68,7 @@ def test_killing_the_sim_puts_the_controller_in_damping_within_the_staleness_thr
     reason = stack.status.last().last_trip_reason
     assert reason.startswith("stale:") and ("joint_states" in reason or "imu" in reason), reason
     ages_ms = [float(a) for a in re.findall(r"([\d.]+) ms old", reason)]
-    commands = [(H.seconds(m.header.stamp), H.command_kind(m, policy_kp=35.0, stand_kp=40.0))
+    commands = [(H.seconds(m.header.stamp), H.command_kind(m, policy_kp=contract.kp[0], stand_kp=stand_kp))
                 for m in stack.commands.msgs()]
     deadline = t_last + limit_s + RX_MARGIN_S
     stale_policy = [t - t_last for t, kind in commands if kind == "policy" and t > deadline]
