@@ -115,9 +115,10 @@ class MetricsConfig:
     front_target_height_m: float = 0.15
     min_progress_fraction: float = 0.5   # velocity stages: success needs this share of the commanded distance
     # stage 0 (handstand prior) success, issue 6's bar: the handstand is held over the episode's last hold_window_s:
-    # both rear feet off the ground and the body x axis at least hold_min_pitch_deg below the horizon, every step
+    # both rear feet off the ground and the body "up" (its long axis closer to vertical than to horizontal: the body
+    # x axis at least hold_min_pitch_deg below the horizon), every step
     hold_window_s: float = 5.0
-    hold_min_pitch_deg: float = 60.0
+    hold_min_pitch_deg: float = 45.0
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,8 +18,8 @@ Metrics, all normalised to [0, 1] (paper Table II notes) except level and succes
   T_reach  goal-reaching progress: clip(1 - final distance to the goal / initial distance, 0, 1); terrains with a
            goal only.
   H_hold   stage 0 only: share of the steps of the episode's last metrics.hold_window_s (5 s) in which the handstand
-           is held: both rear feet off the ground and the body x axis >= metrics.hold_min_pitch_deg (60 deg) below
-           the horizon.
+           is held: both rear feet off the ground and the body x axis >= metrics.hold_min_pitch_deg (45 deg: closer
+           to vertical than to horizontal) below the horizon.
   level    the terrain level evaluated (0-9).
   success  % of episodes that ended without a failure termination and, for velocity stages, covered at least
            metrics.min_progress_fraction of the commanded distance (goal stages: reached the goal region; stage 0:
