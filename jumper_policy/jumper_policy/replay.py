@@ -1,32 +1,38 @@
 """`replay`: feed a recorded closed loop back through a policy and compare its joint targets with the recorded ones.
 
-    ros2 run jumper_policy replay recording.mcap --policy policy.onnx [--tolerance 1e-3] [--json out.json]
+    ros2 run jumper_policy replay recording.mcap --policy policy.onnx [--tolerance 1e-3] [--allow-over 0.02]
+                                  [--match window|latest] [--json out.json] [--config controller.yaml]
 
 The recording (MCAP from `recorder` or `ros2 bag`) needs the controller's inputs (/joint_states, /imu, and what the
 policy observes of /heightmap/*, /odom, /cmd_vel, /goal_pose) and its output /joint_command. Every recorded command
 whose gains are the policy's (kp, kd of its contract) was a POLICY tick; for each one the replay rebuilds the
-observation from the latest input of every kind logged before that command, with the controller's own code
-(ControllerCore: the same input checks, ObservationBuilder and history), last_action recovered from the previous
-recorded command (zeros where a POLICY segment starts, as the controller resets it there; the previous tick's own
-raw action where that tick replayed exactly, because the action clip and the supervisor's limits make the sent
-target differ from offset + scale * action), runs the ONNX policy, maps and limits the action as the controller
-does, and reports |replayed - recorded| per joint. Exit code 0 when the
-largest difference is within --tolerance, 1 above it, 2 when the replay cannot run (bad file, refused policy).
+observation from the inputs logged before that command, with the controller's own code (ControllerCore: the same
+input checks, ObservationBuilder and history), last_action recovered from the previous recorded command (zeros
+where a POLICY segment starts, as the controller resets it there; the previous tick's own raw action where that
+tick replayed exactly, because the action clip and the supervisor's limits make the sent target differ from
+offset + scale * action), runs the ONNX policy, maps and limits the action as the controller does, and reports
+|replayed - recorded| per joint. Exit code 0 when no more than --allow-over of the ticks exceed --tolerance, 1
+otherwise, 2 when the replay cannot run (bad file, refused policy).
 
-What remains with the very policy that drove the recording is timing: "latest" means latest in the recording's
-log-time order (when the recorder received it), while the controller used whatever its executor had taken off the
-wire when its tick ran. Under a lockstep sim the sensor messages of a whole control period arrive as one burst just
-before the period's /clock, and the controller often ticks while it is still working through that burst: it used a
-sample 0-10 ms old (measured on this stack: the newest one in about a third of the ticks). Such a tick differs by
-the policy's response to those few ms of motion: 1e-5..1e-4 rad for a robot standing still, up to 0.2 rad for a
-trained stage-0 policy swinging into its handstand. The others replay bit for bit, and a different policy or
-observation builder differs on every tick. (A recording can only replay exactly if it says which sample each
-tick used, e.g. a command stamped with its JointState's stamp.)
+Which inputs a tick used is not in the recording. The controller used whatever its executor had taken off the wire
+when its tick ran; under a lockstep sim the sensor messages of a whole control period arrive as one burst just
+before the period's /clock, and the controller often ticks while still working through it: it used a sample 0-10
+ms old (measured here: the newest one in about a third of the ticks). With --match latest every tick takes the
+newest logged message of each input, and such a tick differs by the policy's response to those few ms of motion:
+1e-5..1e-4 rad for a robot standing still, up to 0.2 rad for a trained stage-0 policy swinging into its handstand.
+--match window (the default) also tries, newest first, the older messages of each observed sensor logged since the
+previous command and keeps the combination that reproduces the recorded target exactly (else the closest): the
+same policy then replays exactly on ~99 % of the ticks (the rest: a sample the best-effort recorder lost), while
+another policy or a changed observation builder reproduces none (a 1e-9 rad match by chance among <= 128
+combinations does not happen).
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import copy
+import itertools
 import json
 import pathlib
 import sys
@@ -40,6 +46,9 @@ from jumper_policy.core import ControllerCore
 
 EXIT_OK, EXIT_OVER_TOLERANCE, EXIT_ERROR = 0, 1, 2
 EXACT_RAD = 1e-9  # a tick whose targets agree this closely replayed bit for bit (up to the float64 round trip)
+MATCH_MODES = ("window", "latest")
+WINDOW = 8  # messages per sensor a tick may have used (seen here: up to 5 behind the newest, 10 ms at 500 Hz)
+MAX_COMBINATIONS = 128  # per tick (oldest-first by the largest age), so a policy that matches nothing stays cheap
 
 
 class ReplayError(RuntimeError):
@@ -57,6 +66,8 @@ class ReplayReport:
     skipped: dict[str, int] = field(default_factory=dict)  # POLICY ticks not replayed -> why
     limited_ticks: int = 0  # ticks where the supervisor's joint-range / torque limit moved the replayed target
     rejected_inputs: dict[str, int] = field(default_factory=dict)
+    match: str = "window"
+    lag: dict[int, int] = field(default_factory=dict)  # exact ticks by their JointState's age in messages (0: newest)
 
     @property
     def n_ticks(self) -> int:
@@ -74,6 +85,9 @@ class ReplayReport:
     def exact_ticks(self) -> int:
         return int(np.count_nonzero(self.abs_diff_rad.max(axis=1) <= EXACT_RAD)) if self.n_ticks else 0
 
+    def ticks_over(self, tolerance_rad: float) -> int:
+        return int(np.count_nonzero(self.abs_diff_rad.max(axis=1) > tolerance_rad)) if self.n_ticks else 0
+
     def per_joint(self) -> list[tuple[str, float, float]]:
         return [(name, float(self.abs_diff_rad[:, j].max()), float(np.median(self.abs_diff_rad[:, j])))
                 for j, name in enumerate(self.joint_names)]
@@ -87,7 +101,11 @@ class ReplayReport:
 
     def summary(self) -> str:
         text = (f"{self.n_ticks} POLICY ticks in {self.segments} segment(s), {self.exact_ticks} replayed exactly "
-                f"(<= {EXACT_RAD:g} rad), {self.limited_ticks} with targets limited by the supervisor")
+                f"(<= {EXACT_RAD:g} rad, match {self.match}), {self.limited_ticks} with targets limited by the "
+                f"supervisor")
+        if self.match == "window" and self.lag:
+            text += "; exact ticks by joint-state age (messages behind the newest): " + ", ".join(
+                f"{age}: {n}" for age, n in self.lag.items())
         if self.skipped:
             text += "; not replayed: " + ", ".join(f"{n} ({why})" for why, n in sorted(self.skipped.items()))
         if self.rejected_inputs:
@@ -98,7 +116,8 @@ class ReplayReport:
         return {
             "recording": self.recording, "policy": self.policy, "ticks": self.n_ticks, "segments": self.segments,
             "exact_ticks": self.exact_ticks, "limited_ticks": self.limited_ticks, "skipped": self.skipped,
-            "rejected_inputs": self.rejected_inputs, "max_abs_rad": self.max_abs_rad,
+            "rejected_inputs": self.rejected_inputs, "match": self.match,
+            "exact_by_joint_state_age": {str(k): v for k, v in self.lag.items()}, "max_abs_rad": self.max_abs_rad,
             "median_abs_rad": self.median_abs_rad,
             "per_joint": {name: {"max_abs_rad": mx, "median_abs_rad": md} for name, mx, md in self.per_joint()},
         }
@@ -139,19 +158,30 @@ def _recorded_topics(path: pathlib.Path) -> set[str]:
 
 
 class _Replayer:
-    """Feeds recorded messages to a ControllerCore as the node would and replays every POLICY tick."""
+    """Feeds recorded messages to a ControllerCore as the node would and replays every POLICY tick.
 
-    def __init__(self, config: ControllerConfig, policy_path: pathlib.Path) -> None:
+    match "latest": each tick sees the newest logged message of every input. match "window": each tick also tries
+    the older messages of each observed sensor logged since the previous command (and the one before that: what the
+    controller may still have held), newest first, and keeps the first combination that reproduces the recorded
+    target exactly, else the closest; the first combination tried is the "latest" one.
+    """
+
+    def __init__(self, config: ControllerConfig, policy_path: pathlib.Path, match: str = "window") -> None:
+        if match not in MATCH_MODES:
+            raise ReplayError(f"match {match!r} is not one of {MATCH_MODES}")
         core = ControllerCore(config, policy_path)
         if core.policy is None:
             raise ReplayError("policy refused: " + " | ".join(core.policy_problems))
         self.core = core
+        self.match = match
         c = core.policy.contract
         self.contract = c
         self.kp = np.asarray(c.kp, dtype=np.float64)
         self.kd = np.asarray(c.kd, dtype=np.float64)
         self.names = tuple(c.joint_names)
         t = config.topics
+        self.sources = {t.joint_states: "joint_states", t.imu: "imu", t.odom: "odom", t.height_body: "height_body",
+                        t.height_foot: "height_foot"}
         self.handlers = {
             t.joint_states: self._joint_state, t.imu: self._imu, t.odom: self._odom,
             t.height_body: lambda m, s: self._heightmap(m, s, "height_body"),
@@ -160,6 +190,9 @@ class _Replayer:
             t.goal_pose: lambda m, s: core.on_goal(m.pose.position.x, m.pose.position.y),
         }
         self.command_topic = t.joint_command
+        # accepted messages of each sensor source, newest last, and how many came since the previous command
+        self.recent: dict[str, collections.deque] = {n: collections.deque(maxlen=WINDOW) for n in self.sources.values()}
+        self.since_command = dict.fromkeys(self.sources.values(), 0)
         self.previous_target: np.ndarray | None = None  # the last recorded command, if it was a POLICY tick
         self.previous_exact_action: np.ndarray | None = None  # its raw action, if that tick replayed exactly
         self.stamps: list[float] = []
@@ -167,22 +200,23 @@ class _Replayer:
         self.segments = 0
         self.skipped: dict[str, int] = {}
         self.limited = 0
+        self.lag: dict[int, int] = {}  # exact ticks by how many messages older than the newest their joint state was
 
-    # the node's message -> core conversions (jumper_policy/node.py), on decoded MCAP messages
-    def _joint_state(self, m, now_s: float) -> None:
-        self.core.on_joint_state(m.name, m.position, m.velocity, now_s)
+    # the node's message -> core conversions (jumper_policy/node.py), on decoded MCAP messages; None = accepted
+    def _joint_state(self, m, now_s: float) -> str | None:
+        return self.core.on_joint_state(m.name, m.position, m.velocity, now_s)
 
-    def _imu(self, m, now_s: float) -> None:
+    def _imu(self, m, now_s: float) -> str | None:
         o, w = m.orientation, m.angular_velocity
-        self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), now_s)
+        return self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), now_s)
 
-    def _heightmap(self, m, now_s: float, region: str) -> None:
+    def _heightmap(self, m, now_s: float, region: str) -> str | None:
         p = m.origin.position
-        self.core.on_heightmap(region, m.rows, m.cols, m.resolution, (p.x, p.y), m.heights, now_s, m.region)
+        return self.core.on_heightmap(region, m.rows, m.cols, m.resolution, (p.x, p.y), m.heights, now_s, m.region)
 
-    def _odom(self, m, now_s: float) -> None:
+    def _odom(self, m, now_s: float) -> str | None:
         p, o, v = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist.linear
-        self.core.on_odom((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), (v.x, v.y, v.z), now_s)
+        return self.core.on_odom((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), (v.x, v.y, v.z), now_s)
 
     def _in_contract_order(self, m, field_name: str) -> np.ndarray | None:
         names = tuple(m.joint_names)
@@ -197,11 +231,38 @@ class _Replayer:
     def _skip(self, why: str) -> None:
         self.skipped[why] = self.skipped.get(why, 0) + 1
 
+    def _restore(self, values: dict) -> None:
+        for name, value in values.items():
+            setattr(self.core.latest, name, value)
+
+    def _candidates(self) -> list[tuple[str, list]]:
+        """(source, [parsed inputs, ...] newest first) for each observed sensor source."""
+        if self.match == "latest":
+            return []
+        out = []
+        for topic, source in self.sources.items():
+            if source in self.core.needed and len(self.recent[source]) > 1:
+                n = min(len(self.recent[source]), self.since_command[source] + 1)
+                out.append((source, list(reversed(self.recent[source]))[:n]))
+        return out
+
+    def _evaluate(self, recorded: np.ndarray):
+        """The replayed target from the core's current inputs: (|diff|, raw action, limit result, history used)."""
+        core = self.core
+        history = copy.deepcopy(core.history) if core.builder.needs_history else core.history
+        obs = core.builder.build(core.observation_inputs(), history)
+        action = core.policy.act(obs)[0]
+        lt = core.latest
+        limited = core.supervisor.limit_command(core.action_map(action), lt.joint_pos, lt.joint_vel, self.kp, self.kd)
+        return np.abs(limited.position - recorded), action, limited, history
+
     def command(self, m) -> None:
         kp, kd = self._in_contract_order(m, "kp"), self._in_contract_order(m, "kd")
         recorded = self._in_contract_order(m, "position")
         is_policy = (kp is not None and kd is not None and recorded is not None
                      and np.array_equal(kp, self.kp) and np.array_equal(kd, self.kd))
+        candidates = self._candidates() if is_policy else []
+        self.since_command = dict.fromkeys(self.since_command, 0)
         if not is_policy:
             self.previous_target = self.previous_exact_action = None
             return
@@ -211,8 +272,8 @@ class _Replayer:
             core.last_action = np.zeros(self.contract.n_joints)
             core.history.reset()
         elif self.previous_exact_action is not None:
-            # the previous tick replayed bit for bit, so its raw action is the controller's, even where the action
-            # clip or the supervisor's limits moved the target it sent
+            # the previous tick replayed exactly, so its raw action is the controller's, also where the action clip
+            # or the supervisor's limits moved the target it sent
             core.last_action = self.previous_exact_action
         else:  # invert q* = offset + scale * a; exact unless the action clip or the supervisor's limits acted
             core.last_action = (self.previous_target - core.action_map.offset) / core.action_map.scale
@@ -223,15 +284,30 @@ class _Replayer:
         if missing:
             self._skip(f"no {', '.join(missing)} recorded before it")
             return
-        obs = core.builder.build(core.observation_inputs(), core.history)
-        action = core.policy.act(obs)[0]
-        target = core.action_map(action)
-        limited = core.supervisor.limit_command(target, lt.joint_pos, lt.joint_vel, self.kp, self.kd)
+        best = self._evaluate(recorded)  # everything newest: the "latest" rule
+        best_lag = 0
+        if best[0].max() > EXACT_RAD and candidates:
+            # older combinations by total age, newest first, until one reproduces the command
+            combos = sorted(itertools.product(*(range(len(c)) for _, c in candidates)),
+                            key=lambda ages: (max(ages), sum(ages)))[1:MAX_COMBINATIONS]
+            for combo in combos:
+                for (source, values), i in zip(candidates, combo):
+                    self._restore(values[i])
+                trial = self._evaluate(recorded)
+                if trial[0].max() < best[0].max():
+                    best = trial
+                    best_lag = dict(zip((s for s, _ in candidates), combo)).get("joint_states", 0)
+                    if best[0].max() <= EXACT_RAD:
+                        break
+            for _, values in candidates:  # back to the newest inputs for what follows
+                self._restore(values[0])
+        diff, action, limited, history = best
+        core.history = history
         if limited.n_position_clamped or limited.n_torque_clamped:
             self.limited += 1
-        diff = np.abs(limited.position - recorded)
         if diff.max() <= EXACT_RAD:
             self.previous_exact_action = action.astype(np.float64)  # as the controller keeps it
+            self.lag[best_lag] = self.lag.get(best_lag, 0) + 1
         self.stamps.append(_stamp_s(m.header.stamp))
         self.diffs.append(diff)
 
@@ -240,10 +316,21 @@ class _Replayer:
             self.command(msg)
             return
         handler = self.handlers.get(topic)
-        if handler is not None:
-            handler(msg, 1e-9 * log_time_ns)  # the core returns a reason for bad input and keeps the last good one
+        if handler is None:
+            return
+        # the core returns a reason for bad input and keeps the last good one; only good ones are candidates,
+        # kept as the core parsed them (what a tick that used this message saw)
+        if handler(msg, 1e-9 * log_time_ns) is None and topic in self.sources:
+            source = self.sources[topic]
+            self.recent[source].append({f: getattr(self.core.latest, f) for f in _SOURCE_FIELDS[source]})
+            self.since_command[source] += 1
 
 
+_SOURCE_FIELDS = {  # what each input sets in ControllerCore.latest
+    "joint_states": ("joint_pos", "joint_vel"), "imu": ("quat_wxyz", "ang_vel_b"),
+    "height_body": ("height_body", "base_height_map_m"), "height_foot": ("height_foot",),
+    "odom": ("base_pos_w", "base_quat_odom", "lin_vel_b"),
+}
 _LATEST_FIELD = {"joint_states": "joint_pos", "imu": "quat_wxyz", "height_body": "height_body",
                  "height_foot": "height_foot", "odom": "base_pos_w"}
 
@@ -265,13 +352,13 @@ def default_config_path() -> pathlib.Path:
 
 
 def replay(recording: str | pathlib.Path, policy: str | pathlib.Path,
-           config: ControllerConfig | None = None) -> ReplayReport:
+           config: ControllerConfig | None = None, match: str = "window") -> ReplayReport:
     recording, policy = pathlib.Path(recording), pathlib.Path(policy)
     if not recording.is_file():
         raise ReplayError(f"recording {recording} does not exist")
     if config is None:
         config = load_config(default_config_path())
-    replayer = _Replayer(config, policy)
+    replayer = _Replayer(config, policy, match)
     present = _recorded_topics(recording)
     wanted = [replayer.command_topic] + list(replayer.handlers)
     needed_topics = {"joint_states": config.topics.joint_states, "imu": config.topics.imu,
@@ -293,6 +380,7 @@ def replay(recording: str | pathlib.Path, policy: str | pathlib.Path,
         recording=str(recording), policy=str(policy), joint_names=replayer.names,
         stamps_s=np.asarray(replayer.stamps), abs_diff_rad=np.vstack(replayer.diffs), segments=replayer.segments,
         skipped=replayer.skipped, limited_ticks=replayer.limited, rejected_inputs=dict(replayer.core.rejected),
+        match=match, lag=dict(sorted(replayer.lag.items())),
     )
 
 
@@ -310,25 +398,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--policy", required=True, help="policy ONNX to replay (with its contract)")
     parser.add_argument("--tolerance", type=float, default=1e-3,
                         help="largest allowed |replayed - recorded| joint target, rad (default 1e-3)")
+    parser.add_argument("--allow-over", type=float, default=0.0, metavar="FRACTION",
+                        help="fraction of ticks that may exceed the tolerance (default 0): a recorder that lost the "
+                             "sample a tick used leaves that tick unexplained")
     parser.add_argument("--config", default=None,
                         help=f"controller parameter file the recording ran with (default {default_config_path()})")
+    parser.add_argument("--match", choices=MATCH_MODES, default="window",
+                        help="window (default): a tick may have used any sensor message logged since the previous "
+                             "command, the one that reproduces it is taken; latest: the newest logged message only")
     parser.add_argument("--json", default=None, help="also write the statistics to this JSON file")
     args = parser.parse_args(list(argv))
     if not args.tolerance >= 0.0:
         parser.error(f"--tolerance must be >= 0, got {args.tolerance}")
+    if not 0.0 <= args.allow_over <= 1.0:
+        parser.error(f"--allow-over must be a fraction in [0, 1], got {args.allow_over}")
     try:
         config = load_config(args.config) if args.config else None
-        report = replay(args.recording, args.policy, config)
+        report = replay(args.recording, args.policy, config, args.match)
     except (ReplayError, ValueError) as exc:
         print(f"replay: {exc}", file=sys.stderr)
         return EXIT_ERROR
     print(f"replay of {args.recording} with {args.policy}")
     print(report.summary())
     print(report.table())
-    ok = report.max_abs_rad <= args.tolerance
-    print(f"tolerance {args.tolerance:g} rad: {'within' if ok else 'EXCEEDED'} (max {report.max_abs_rad:.3e} rad)")
+    over = report.ticks_over(args.tolerance)
+    ok = over <= args.allow_over * report.n_ticks
+    print(f"tolerance {args.tolerance:g} rad: {'within' if ok else 'EXCEEDED'} (max {report.max_abs_rad:.3e} rad; "
+          f"{over} of {report.n_ticks} ticks over it, {int(args.allow_over * report.n_ticks)} allowed)")
     if args.json:
         pathlib.Path(args.json).write_text(json.dumps({**report.to_json(), "tolerance_rad": args.tolerance,
+                                                       "ticks_over_tolerance": over, "allow_over": args.allow_over,
                                                        "within_tolerance": ok}, indent=2))
     return EXIT_OK if ok else EXIT_OVER_TOLERANCE
 

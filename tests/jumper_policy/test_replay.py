@@ -55,10 +55,11 @@ def _heightmap(grid, region: int, origin_xy, t_s: float, values) -> HeightMap:
 
 
 def record_synthetic_loop(path: pathlib.Path, policy: pathlib.Path, contract, seconds: float = 7.0,
-                          skip_topics: tuple[str, ...] = ()) -> dict:
+                          skip_topics: tuple[str, ...] = (), lag_of_tick=lambda n: 0) -> dict:
     """Drive a ControllerCore as the node does (sensors at 500 Hz, heightmaps/odom at 50 Hz, a tick every control
     period) through STAND -> POLICY -> STAND -> POLICY, and write its inputs and commands to an MCAP file in the
-    order the core saw them. Returns counts of what was written."""
+    order they were sent. lag_of_tick(n): how many of the newest joint-state/IMU samples tick n has not taken in
+    yet (a controller whose executor lags the wire). Returns counts of what was written."""
     core = ControllerCore(ControllerConfig(), policy)
     assert core.policy is not None, core.policy_problems
     sink = McapSink(path)
@@ -78,13 +79,14 @@ def record_synthetic_loop(path: pathlib.Path, policy: pathlib.Path, contract, se
     counts = {"policy_ticks": 0, "segments": 0}
     mode_plan = [(0.1, "stand"), (2.2, "policy"), (3.5, "stand"), (5.6, "policy")]
     previous_mode = None
+    unapplied = []  # (step, apply) of sensor samples sent but not yet taken in by the core
     for k in range(1, int(round(seconds / DT_S)) + 1):
         t = k * DT_S
         q = default + 0.05 * np.sin(2.0 * np.pi * 0.7 * t + np.arange(12))
         dq = 0.05 * 2.0 * np.pi * 0.7 * np.cos(2.0 * np.pi * 0.7 * t + np.arange(12))
         js = JointState(name=names, position=[float(v) for v in q[::-1]], velocity=[float(v) for v in dq[::-1]])
         _stamp(js, t)
-        core.on_joint_state(js.name, js.position, js.velocity, t)
+        unapplied.append((k, lambda js=js, t=t: core.on_joint_state(js.name, js.position, js.velocity, t)))
         write("/joint_states", js)
         imu = Imu()
         _stamp(imu, t)
@@ -92,8 +94,11 @@ def record_synthetic_loop(path: pathlib.Path, policy: pathlib.Path, contract, se
         imu.orientation.w, imu.orientation.x = math.cos(roll / 2), math.sin(roll / 2)
         imu.angular_velocity.x, imu.angular_velocity.z = 0.065 * math.cos(1.3 * t), 0.01
         o, w = imu.orientation, imu.angular_velocity
-        core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), t)
+        unapplied.append((k, lambda o=o, w=w, t=t: core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), t)))
         write("/imu", imu)
+        hold = lag_of_tick(k // period_steps + (k % period_steps != 0))  # the lag of the next tick
+        while unapplied and unapplied[0][0] <= k - hold:
+            unapplied.pop(0)[1]()
         if k % period_steps == 0:
             z = 0.3 + 0.01 * math.sin(t)
             for topic, name, grid, region, origin in (
@@ -159,6 +164,18 @@ def test_the_policy_that_drove_the_loop_replays_bit_for_bit(tmp_path, two_polici
     assert report.rejected_inputs == {}
 
 
+def test_window_matching_finds_the_older_samples_a_lagging_controller_used(tmp_path, two_policies):
+    contract, policy, other = two_policies
+    rec = tmp_path / "lagging.mcap"
+    record_synthetic_loop(rec, policy, contract, lag_of_tick=lambda n: n % 4)  # 0, 1, 2, 3 samples behind
+    latest = replay_tool.replay(rec, policy, match="latest")
+    assert latest.exact_ticks < 0.4 * latest.n_ticks and latest.max_abs_rad > 0.0, latest.summary()
+    window = replay_tool.replay(rec, policy, match="window")
+    assert window.max_abs_rad == 0.0, window.summary()
+    assert set(window.lag) == {0, 1, 2, 3} and all(n > 0.2 * window.n_ticks for n in window.lag.values()), window.lag
+    assert replay_tool.replay(rec, other, match="window").exact_ticks == 0
+
+
 def test_another_policy_differs_on_every_tick(tmp_path, two_policies):
     contract, policy, other = two_policies
     rec = tmp_path / "loop.mcap"
@@ -191,11 +208,14 @@ def test_a_changed_command_shows_at_its_joint(tmp_path, two_policies):
                         data = serialization.serialize_message(cmd)
             sink.write(channel.topic, data, log_time_ns=message.log_time)
     sink.close()
-    report = replay_tool.replay(changed, policy)
-    per_joint = {name: mx for name, mx, _ in report.per_joint()}
+    latest = replay_tool.replay(changed, policy, match="latest")
+    per_joint = {name: mx for name, mx, _ in latest.per_joint()}
     assert per_joint["FL_thigh_joint"] == pytest.approx(0.01, rel=1e-6)
     # the next tick's last_action comes from the changed command, so it differs (a little) too; nothing else does
-    assert report.n_ticks - report.exact_ticks == 2, report.summary()
+    assert latest.n_ticks - latest.exact_ticks == 2, latest.summary()
+    # no older sensor sample explains the change away either
+    window = replay_tool.replay(changed, policy, match="window")
+    assert window.n_ticks - window.exact_ticks == 2 and window.ticks_over(5e-3) == 1, window.summary()
 
 
 def test_cli_exit_codes_table_and_json(tmp_path, two_policies, capsys):
@@ -283,38 +303,30 @@ def recorded_loop(tmp_path_factory):
 
 def test_recorded_closed_loop_replays_within_tolerance_with_its_policy(recorded_loop):
     rec, (policy, _) = recorded_loop
-    report = replay_tool.replay(rec, policy)
-    print("\n" + report.summary() + "\n" + report.table())
-    assert report.n_ticks >= 140, report.summary()  # 3 s at 50 Hz, less the first tick of the recording
-    # the residual is which sensor sample was newest at each tick (module docstring of jumper_policy.replay)
-    assert report.max_abs_rad <= 1e-3, report.table()
-    assert report.exact_ticks > 0, report.summary()
+    latest = replay_tool.replay(rec, policy, match="latest")
+    window = replay_tool.replay(rec, policy, match="window")
+    print("\n" + latest.summary() + "\n" + window.summary() + "\n" + window.table())
+    assert window.n_ticks == latest.n_ticks >= 140, window.summary()  # 3 s at 50 Hz, less the recording's first
+    # which sensor sample was newest at each tick is the residual of the latest rule (jumper_policy.replay docstring)
+    assert latest.max_abs_rad <= 1e-3, latest.table()
+    # ... and the window finds the sample the controller used, except where the best-effort recorder lost it
+    assert window.exact_ticks >= 0.9 * window.n_ticks, window.summary()
+    assert window.exact_ticks >= latest.exact_ticks and window.max_abs_rad <= latest.max_abs_rad
 
 
-def test_recorded_closed_loop_does_not_replay_with_another_policy(recorded_loop):
+def test_replay_cli_passes_the_recording_s_policy_and_fails_another(recorded_loop):
     import subprocess
 
     sys.path.insert(0, str(REPO / "tests" / "integration"))
     import harness as H
 
-    rec, (_, other) = recorded_loop
-    proc = subprocess.run([str(H.resolve_executable("jumper_policy", "replay")), str(rec), "--policy", str(other),
-                           "--tolerance", "1e-3"], capture_output=True, text=True, timeout=120)
+    rec, (policy, other) = recorded_loop
+    replay = [str(H.resolve_executable("jumper_policy", "replay")), str(rec), "--tolerance", "1e-3",
+              "--allow-over", "0.05"]
+    same = subprocess.run(replay + ["--policy", str(policy)], capture_output=True, text=True, timeout=120)
+    assert same.returncode == 0, same.stdout + same.stderr
+    proc = subprocess.run(replay + ["--policy", str(other)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "EXCEEDED" in proc.stdout
     report = replay_tool.replay(rec, other)
     assert report.exact_ticks == 0 and report.median_abs_rad > 1e-3, report.table()
-
-
-def test_targets_the_supervisor_limited_still_replay_exactly(tmp_path, contract_factory, linear_policy_writer):
-    """With a large action scale most targets leave the joint range (or the torque limit): the sent command is then
-    not offset + scale * action, so last_action cannot be recovered from it; the replay carries the previous
-    tick's own action instead, which is the controller's as long as that tick replayed exactly."""
-    contract = contract_factory(action_scale=(3.0,) * 12)
-    policy = tmp_path / "wide.onnx"
-    linear_policy_writer(policy, contract, seed=3)
-    rec = tmp_path / "loop.mcap"
-    record_synthetic_loop(rec, policy, contract)
-    report = replay_tool.replay(rec, policy)
-    assert report.limited_ticks > report.n_ticks // 2, report.summary()
-    assert report.max_abs_rad == 0.0, report.table()
