@@ -1,9 +1,9 @@
 """sim_node and controller as separate processes over real DDS, as `make demo` runs them, checked at topic level.
 
-One stack serves the whole module (start-ups are the expensive part): sim_node in lockstep (the sim waits at every
-control period for the command computed from that period's state, so what happens is the same on a fast or a
-loaded machine) and the controller on sim time with a real stage-0 policy from the trainer's exporter, autostart
-on. Tests that change the stack's state (reset, e-stop) run last and each brings the stack to the state it needs
+One stack serves the whole module (start-ups are the expensive part): sim_node in lockstep (at every control
+period the sim waits for the controller's next command, so sim time never runs ahead of the controller however
+loaded the machine is; which sensor sample a tick used still varies by a few ms, see jumper_policy/replay.py) and
+the controller on sim time with a real stage-0 policy from the trainer's exporter, autostart on. Tests that change the stack's state (reset, e-stop) run last and each brings the stack to the state it needs
 first, so any one of them also runs alone (-k).
 
 All times asserted are sim times from header stamps; wall-clock limits are only timeouts for "it never happened".
@@ -20,7 +20,6 @@ import yaml
 import harness as H
 
 CONTROL_PERIOD_S = 0.02  # the stage-0 contract's period (checked against the policy in the fixture)
-SIM_DT_S = 0.002
 
 
 @pytest.fixture(scope="module")
