@@ -8,6 +8,8 @@ terrain:
   goal_length_m: 1.0         # flat goal strip at the far (+x) end, full tile width
   pit_depth_m: 1.0           # gaps and the pit under the stones: falling in ends the episode
   base_depth_m: 0.1          # MuJoCo's solid hfield base below the lowest point
+  collision: hfield          # hfield: one MuJoCo hfield; boxes: boxes for flat pieces (stairs, slopes, gaps, stones),
+                             # hfield only for rough ground: ~3x faster on those kinds (bench/bench_terrain_geoms.py)
   flat:                      # T1_balancing, T2_hopping
     start_platform_m: 2.0
   rough:                     # T3_rough (IsaacLab random uniform)

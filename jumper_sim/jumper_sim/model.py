@@ -48,11 +48,7 @@ def _add_flat_floor(spec: mujoco.MjSpec, friction: float) -> None:
                             material="ground", contype=1, conaffinity=1, condim=3, friction=[friction, 0.005, 0.0001])
 
 
-def _add_hfield(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None:
-    # terrain.py owns the HeightField -> hfield mapping (one implementation, the one its sample() is tested against)
-    from jumper_sim.terrain import add_hfield_to_spec
-
-    geom = add_hfield_to_spec(spec, height_field, name=TERRAIN_GEOM_NAME)
+def _set_ground(geom: Any, friction: float) -> None:
     geom.material = "ground"
     geom.contype = 1
     geom.conaffinity = 1
@@ -60,7 +56,23 @@ def _add_hfield(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None
     geom.friction = [friction, 0.005, 0.0001]
 
 
-def build_spec(physics: PhysicsConfig, terrain: Any = None) -> mujoco.MjSpec:
+def _add_hfield(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None:
+    # terrain.py owns the HeightField -> hfield mapping (one implementation, the one its sample() is tested against)
+    from jumper_sim.terrain import add_hfield_to_spec
+
+    _set_ground(add_hfield_to_spec(spec, height_field, name=TERRAIN_GEOM_NAME), friction)
+
+
+def _add_terrain_boxes(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None:
+    # every geom in one static body: the contact sensors (geom1/body1 only) see them all, ModelIndex.terrain_geoms
+    # finds them by body, and MuJoCo's midphase walks one body's bounding-volume tree instead of thousands of geoms
+    from jumper_sim.terrain_geoms import add_terrain_geoms
+
+    for geom in add_terrain_geoms(spec, height_field, name=TERRAIN_GEOM_NAME):
+        _set_ground(geom, friction)
+
+
+def build_spec(physics: PhysicsConfig, terrain: Any = None, collision: str | None = None) -> mujoco.MjSpec:
     """The MjSpec behind build_model, for callers that add more (e.g. extra geoms of a terrain)."""
     spec = mujoco.MjSpec.from_file(str(robot.model_path()))
     spec.option.timestep = physics.timestep_s
@@ -83,14 +95,23 @@ def build_spec(physics: PhysicsConfig, terrain: Any = None) -> mujoco.MjSpec:
     _add_visual_defaults(spec)
     if terrain is None:
         _add_flat_floor(spec, physics.floor_friction)
+        return spec
+    height_field = _height_field_of(terrain)
+    from jumper_sim.terrain_geoms import check_collision_mode
+
+    mode = check_collision_mode(getattr(height_field, "collision", "hfield") if collision is None else collision)
+    if mode == "boxes":
+        _add_terrain_boxes(spec, height_field, physics.floor_friction)
     else:
-        _add_hfield(spec, _height_field_of(terrain), physics.floor_friction)
+        _add_hfield(spec, height_field, physics.floor_friction)
     return spec
 
 
-def build_model(physics: PhysicsConfig, terrain: Any = None) -> mujoco.MjModel:
-    """Compile the Go2 on a flat plane (terrain None) or on the terrain's HeightField as an hfield geom."""
-    return build_spec(physics, terrain).compile()
+def build_model(physics: PhysicsConfig, terrain: Any = None, collision: str | None = None) -> mujoco.MjModel:
+    """Compile the Go2 on a flat plane (terrain None) or on the terrain's HeightField: as one hfield geom, or as boxes
+    plus hfields for rough parts (jumper_sim/terrain_geoms.py). collision "hfield" | "boxes"; None takes the
+    HeightField's own `collision` (TerrainConfig.collision, default "hfield")."""
+    return build_spec(physics, terrain, collision).compile()
 
 
 def _sensor_slice(model: mujoco.MjModel, name: str) -> slice:
@@ -119,7 +140,8 @@ class ModelIndex:
     foot_force: np.ndarray  # (4, 3) sensordata indices of each foot's net contact force (world frame)
     foot_pos: np.ndarray  # (4, 3) sensordata indices of the foot sphere centres (world frame)
     group_found: np.ndarray  # (n_groups,) sensordata index of each forbidden-contact group's `found` count
-    terrain_geom: int
+    terrain_geom: int  # the geom named "terrain" (the plane, the hfield, or the first geom of the box terrain)
+    terrain_geoms: np.ndarray  # every terrain geom (one, or those of the "terrain" body): set friction on all of them
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> "ModelIndex":
@@ -135,6 +157,12 @@ class ModelIndex:
 
         def sensor_start(name: str) -> int:
             return _sensor_slice(model, name).start
+
+        terrain_geom = int(ids(mujoco.mjtObj.mjOBJ_GEOM, (TERRAIN_GEOM_NAME,))[0])
+        terrain_body = int(model.geom_bodyid[terrain_geom])
+        # a box terrain lives in its own body; the plane and the single hfield are world geoms
+        terrain_geoms = (np.flatnonzero(model.geom_bodyid == terrain_body).astype(np.int64) if terrain_body != 0
+                         else np.array([terrain_geom], dtype=np.int64))
 
         return cls(
             joint_qpos=model.jnt_qposadr[joints].astype(np.int64),
@@ -153,7 +181,8 @@ class ModelIndex:
             foot_force=np.array([[sensor_start(n) + 1 + k for k in range(3)] for n in robot.FOOT_CONTACT_SENSOR_NAMES]),
             foot_pos=np.array([[sensor_start(n) + k for k in range(3)] for n in robot.FOOT_POS_SENSOR_NAMES]),
             group_found=np.array([sensor_start(n) for n in robot.CONTACT_GROUP_SENSOR_NAMES]),
-            terrain_geom=int(ids(mujoco.mjtObj.mjOBJ_GEOM, (TERRAIN_GEOM_NAME,))[0]),
+            terrain_geom=terrain_geom,
+            terrain_geoms=terrain_geoms,
         )
 
 

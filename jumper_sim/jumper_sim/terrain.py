@@ -49,6 +49,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from jumper_sim.config import ConfigError, from_mapping
+from jumper_sim.terrain_geoms import COLLISION_MODES, check_collision_mode
 
 N_LEVELS = 10
 LEVELS = tuple(range(N_LEVELS))
@@ -115,11 +116,16 @@ class HeightField:
     heights_m[r, c] is the height of world point origin_xy_m + (c, r) * resolution_m: row = y index, column = x
     index. `sample` interpolates exactly as MuJoCo's hfield surface does (planar triangles, see _interp_triangles),
     so it equals what mj_ray and hfield collisions see. Points outside the grid take the height of the nearest edge.
+
+    collision: how model.build_model makes it collide (TerrainConfig.collision): "hfield" = one MuJoCo hfield,
+    "boxes" = boxes where the surface is made of flat pieces, hfields elsewhere (jumper_sim/terrain_geoms.py). It
+    rides on the field because the trainer hands build_model only the playground's HeightField.
     """
 
     heights_m: np.ndarray
     resolution_m: float
     origin_xy_m: tuple[float, float]
+    collision: str = "hfield"
 
     def __post_init__(self) -> None:
         heights = np.array(self.heights_m, dtype=np.float32, copy=True)
@@ -131,6 +137,7 @@ class HeightField:
             raise ValueError(f"resolution_m must be > 0, got {self.resolution_m!r}")
         if len(self.origin_xy_m) != 2 or not all(math.isfinite(v) for v in self.origin_xy_m):
             raise ValueError(f"origin_xy_m must be two finite numbers, got {self.origin_xy_m!r}")
+        check_collision_mode(self.collision)
         heights.setflags(write=False)
         object.__setattr__(self, "heights_m", heights)
         object.__setattr__(self, "resolution_m", float(self.resolution_m))
@@ -335,6 +342,8 @@ class TerrainConfig:
     resolution_m 0.025: 12.5 cm stones get 5 cells of flat top (bench/bench_heightmap.py measures the mj_step cost).
     pit_depth_m: depth of gaps and of the pit under stepping stones, deep enough that a fall ends the episode.
     base_depth_m: thickness of MuJoCo's solid hfield base below the lowest point.
+    collision: "hfield" (one MuJoCo hfield) or "boxes" (boxes for the flat pieces of stairs, slopes, gaps and
+    stones, hfields only for rough ground: few contacts, bench/bench_terrain_geoms.py); carried by the HeightField.
     """
 
     resolution_m: float = 0.025
@@ -343,6 +352,7 @@ class TerrainConfig:
     goal_length_m: float = 1.0
     pit_depth_m: float = 1.0
     base_depth_m: float = 0.1
+    collision: str = "hfield"
     flat: FlatConfig = FlatConfig()
     rough: RoughConfig = RoughConfig()
     slope: SlopeConfig = SlopeConfig()
@@ -352,6 +362,8 @@ class TerrainConfig:
 
     def __post_init__(self) -> None:
         _positive(self.resolution_m, "resolution_m")
+        if self.collision not in COLLISION_MODES:
+            raise ConfigError(f"collision: {self.collision!r} is not allowed; allowed: {', '.join(COLLISION_MODES)}")
         for key in ("tile_size_x_m", "tile_size_y_m", "goal_length_m", "pit_depth_m", "base_depth_m"):
             _positive(getattr(self, key), key)
         for key in ("tile_size_x_m", "tile_size_y_m"):
@@ -632,7 +644,7 @@ def make_terrain(kind: str, level: int, seed: int = 0, cfg: TerrainConfig | None
     block = _build_block(kind, level, seed, cfg)
     start_cells = _cells(block.start_platform_m, cfg.resolution_m)
     corner = (-start_cells * cfg.resolution_m / 2.0, -cfg.tile_size_y_m / 2.0)
-    field = HeightField(_pad_edge(block.heights), cfg.resolution_m, corner)
+    field = HeightField(_pad_edge(block.heights), cfg.resolution_m, corner, collision=cfg.collision)
     return Terrain(kind, level, int(seed), field, _tile(kind, level, block, corner, cfg))
 
 
@@ -730,7 +742,7 @@ def make_playground(kinds: Sequence[str] = KINDS, n_levels: int = N_LEVELS, seed
             heights[k * ny:(k + 1) * ny, level * nx:(level + 1) * nx] = block.heights
             row.append(_tile(kind, level, block, (level * lx, k * ly), cfg))
         tiles.append(tuple(row))
-    field = HeightField(_pad_edge(heights), cfg.resolution_m, (0.0, 0.0))
+    field = HeightField(_pad_edge(heights), cfg.resolution_m, (0.0, 0.0), collision=cfg.collision)
 
     def table(get) -> np.ndarray:
         out = np.array([[get(t) for t in row] for row in tiles], dtype=np.float64)
