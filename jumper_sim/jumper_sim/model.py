@@ -64,8 +64,8 @@ def _add_hfield(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None
 
 
 def _add_terrain_boxes(spec: mujoco.MjSpec, height_field: Any, friction: float) -> None:
-    # every geom in one static body: the contact sensors (geom1/body1 only) see them all, ModelIndex.terrain_geoms
-    # finds them by body, and MuJoCo's midphase walks one body's bounding-volume tree instead of thousands of geoms
+    # world geoms like the hfield: the contact sensors (geom1/body1 only) see them all, ModelIndex.terrain_geoms
+    # finds them as the world's geoms
     from jumper_sim.terrain_geoms import add_terrain_geoms
 
     for geom in add_terrain_geoms(spec, height_field, name=TERRAIN_GEOM_NAME):
@@ -141,7 +141,7 @@ class ModelIndex:
     foot_pos: np.ndarray  # (4, 3) sensordata indices of the foot sphere centres (world frame)
     group_found: np.ndarray  # (n_groups,) sensordata index of each forbidden-contact group's `found` count
     terrain_geom: int  # the geom named "terrain" (the plane, the hfield, or the first geom of the box terrain)
-    terrain_geoms: np.ndarray  # every terrain geom (one, or those of the "terrain" body): set friction on all of them
+    terrain_geoms: np.ndarray  # every terrain geom (the world's geoms: one, or the boxes): set friction on all of them
 
     @classmethod
     def of(cls, model: mujoco.MjModel) -> "ModelIndex":
@@ -159,10 +159,9 @@ class ModelIndex:
             return _sensor_slice(model, name).start
 
         terrain_geom = int(ids(mujoco.mjtObj.mjOBJ_GEOM, (TERRAIN_GEOM_NAME,))[0])
-        terrain_body = int(model.geom_bodyid[terrain_geom])
-        # a box terrain lives in its own body; the plane and the single hfield are world geoms
-        terrain_geoms = (np.flatnonzero(model.geom_bodyid == terrain_body).astype(np.int64) if terrain_body != 0
-                         else np.array([terrain_geom], dtype=np.int64))
+        # the terrain is the world's geoms (the robot's are all in its bodies); terrain_geom first
+        world = np.flatnonzero(model.geom_bodyid == 0).astype(np.int64)
+        terrain_geoms = np.concatenate(([terrain_geom], world[world != terrain_geom])).astype(np.int64)
 
         return cls(
             joint_qpos=model.jnt_qposadr[joints].astype(np.int64),

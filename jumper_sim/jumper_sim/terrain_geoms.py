@@ -24,6 +24,7 @@ one height h are covered by boxes of top h that may extend under higher flat or 
 so a stair hill is one box per step height and a pit under stepping stones is one box: the fewest boxes that keep
 the surface (rectangles from merged row runs; not optimal, measured in bench/bench_terrain_geoms.py).
 Inside an hfield region nothing else is added. Everything lies inside the grid's bounds, as the hfield does.
+Past MAX_BOXES boxes (many small stepping stones), the densest 2 m blocks stay hfield: static geoms are not free.
 """
 
 from __future__ import annotations
@@ -35,7 +36,11 @@ from typing import Any
 import numpy as np
 
 COLLISION_MODES = ("hfield", "boxes")
-TERRAIN_BODY_NAME = "terrain"
+# Geom budget: MuJoCo spends ~10-15 ns per geom per step even on static ones (mj_kinematics places every geom, the
+# broadphase visits world geoms), so ~15k stepping stones (the stage-3 playground) cost more than the hfield. Past the
+# budget, the 2 m blocks with the most boxes go back to hfield, densest first (bench/bench_terrain_geoms.py).
+MAX_BOXES = 1000
+BLOCK_M = 2.0
 
 _QUANTUM_M = 1e-6  # heights compared as integer micrometres: the generators' float32 values, exactly
 _STRIDES = (8, 4, 2)  # coarser hfield strides tried for general regions, coarsest first
@@ -217,10 +222,36 @@ def _region_fields(field: Any, r0: int, r1: int, c0: int, c1: int) -> list[tuple
     return [piece(0, n_r, 0, n_c, 1)]
 
 
-def plan_collision(field: Any, base_depth_m: float = 0.1) -> CollisionPlan:
-    """Boxes and hfield regions that reproduce `field` (a jumper_sim.terrain.HeightField); see the module doc."""
+def plan_collision(field: Any, base_depth_m: float = 0.1, max_boxes: int = MAX_BOXES) -> CollisionPlan:
+    """Boxes and hfield regions that reproduce `field` (a jumper_sim.terrain.HeightField); see the module doc.
+    Beyond max_boxes boxes, the densest BLOCK_M blocks become hfield until the rest fits."""
     if not base_depth_m > 0.0:
         raise ValueError(f"base_depth_m must be > 0, got {base_depth_m!r}")
+    if max_boxes < 1:
+        raise ValueError(f"max_boxes must be >= 1, got {max_boxes!r}")
+    plan = _plan(field, base_depth_m, None)
+    n_boxes = plan.box_pos.shape[0]
+    if n_boxes <= max_boxes:
+        return plan
+    res = field.resolution_m
+    block = max(1, int(round(BLOCK_M / res)))
+    n_rows, n_cols = field.n_rows_y - 1, field.n_cols_x - 1
+    grid = (-(-n_rows // block), -(-n_cols // block))
+    bi = np.clip(((plan.box_pos[:, 1] - field.origin_xy_m[1]) / res // block).astype(np.int64), 0, grid[0] - 1)
+    bj = np.clip(((plan.box_pos[:, 0] - field.origin_xy_m[0]) / res // block).astype(np.int64), 0, grid[1] - 1)
+    counts = np.bincount(bi * grid[1] + bj, minlength=grid[0] * grid[1])
+    order = np.argsort(-counts, kind="stable")
+    # convert blocks until the boxes left fit (the boxes shared by several blocks, e.g. a pit floor, stay counted)
+    remaining = n_boxes - np.cumsum(counts[order])
+    n_convert = int(np.argmax(remaining <= max_boxes)) + 1 if np.any(remaining <= max_boxes) else order.size
+    forced = np.zeros((n_rows, n_cols), dtype=bool)
+    for flat_index in order[:n_convert].tolist():
+        r, c = divmod(flat_index, grid[1])
+        forced[r * block:(r + 1) * block, c * block:(c + 1) * block] = True
+    return _plan(field, base_depth_m, forced)
+
+
+def _plan(field: Any, base_depth_m: float, forced_hfield: np.ndarray | None) -> CollisionPlan:
     q = np.round(field.heights_m.astype(np.float64) / _QUANTUM_M).astype(np.int64)
     res = field.resolution_m
     res_q = int(round(res / _QUANTUM_M))
@@ -239,6 +270,8 @@ def plan_collision(field: Any, base_depth_m: float = 0.1) -> CollisionPlan:
     two_valued = np.all([(h == lo) | (h == hi) for h in (h00, h10, h01, h11)], axis=0)
     wall = ~flat & ~ramp & two_valued & (hi - lo > res_q)
     general = ~(flat | ramp | wall)
+    if forced_hfield is not None:
+        general |= forced_hfield
 
     n_rows, n_cols = flat.shape
     in_hfield = np.zeros_like(flat)
@@ -317,14 +350,16 @@ def plan_collision(field: Any, base_depth_m: float = 0.1) -> CollisionPlan:
                          tuple(strides))
 
 
-def add_terrain_geoms(spec: Any, field: Any, name: str = "terrain", base_depth_m: float = 0.1) -> list[Any]:
-    """Add the CollisionPlan of `field` to a mujoco.MjSpec: a static body `name` (TERRAIN_BODY_NAME) holding every
-    geom, the first one named `name`; hfield assets `name`_hf<i>. Returns the geoms (MjsGeom) for the caller to set
-    friction, contype/conaffinity, material."""
+def add_terrain_geoms(spec: Any, field: Any, name: str = "terrain", base_depth_m: float = 0.1,
+                      max_boxes: int = MAX_BOXES) -> list[Any]:
+    """Add the CollisionPlan of `field` to a mujoco.MjSpec as world geoms, the first one named `name`; hfield assets
+    `name`_hf<i>. Returns the geoms (MjsGeom) for the caller to set friction, contype/conaffinity, material."""
     import mujoco
 
-    plan = plan_collision(field, base_depth_m)
-    body = spec.worldbody.add_body(name=name)
+    plan = plan_collision(field, base_depth_m, max_boxes)
+    # world geoms, not a static body of their own: MuJoCo pairs the world with every body without its SAP pass, which
+    # loops over the geoms of every other body (measured 345 vs 43 us per step with 14.6k boxes)
+    body = spec.worldbody
     geoms = []
     for i, sub in enumerate(plan.hfields):
         params = sub.to_mjcf_params(base_depth_m)

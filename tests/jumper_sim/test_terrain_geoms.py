@@ -12,7 +12,7 @@ from jumper_sim import terrain as T
 from jumper_sim.batch import BatchedSim
 from jumper_sim.config import ConfigError, PhysicsConfig
 from jumper_sim.model import ModelIndex, build_model, home_qpos
-from jumper_sim.terrain_geoms import plan_collision
+from jumper_sim.terrain_geoms import add_terrain_geoms, plan_collision
 
 PHYSICS = PhysicsConfig()
 Z_TOP = 5.0
@@ -163,3 +163,26 @@ def test_contact_sensors_see_the_boxes():
     assert not sim.forbidden_contact[0].any()
     # standing on the landing, not sunk into or floating above it
     assert abs(sim.base_pos_w[0, 2] - top - 0.21) < 0.04, sim.base_pos_w[0, 2] - top
+
+
+def test_box_budget_hands_the_densest_blocks_back_to_hfield():
+    # stepping stones at level 9 need ~240 boxes per tile; with a budget of 150 the densest 2 m blocks become hfield,
+    # and the surface is still the HeightField's everywhere a foot can stand
+    playground = T.make_playground(("T5_gap", "T6_stones"), n_levels=2, seed=4)
+    field = playground.height_field
+    full = plan_collision(field)
+    budget = plan_collision(field, max_boxes=150)
+    assert not full.hfields and full.box_pos.shape[0] > 150
+    assert budget.hfields and budget.box_pos.shape[0] <= 150
+    spec = mujoco.MjSpec()
+    add_terrain_geoms(spec, field, max_boxes=150)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    xy = _points_in_cells(field, _standable(field), 300, np.random.default_rng(11))
+    geomid = np.zeros(1, dtype=np.int32)
+    hit = np.array([Z_TOP - mujoco.mj_ray(model, data, np.array([x, y, Z_TOP]), np.array([0.0, 0.0, -1.0]), None, 1,
+                                          -1, geomid) for x, y in xy])
+    np.testing.assert_allclose(hit, field.sample(xy), atol=1e-3)
+    with pytest.raises(ValueError, match="max_boxes"):
+        plan_collision(field, max_boxes=0)
