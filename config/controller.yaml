@@ -10,6 +10,7 @@ controller:
     stand_kd: 1.0                # N*m*s/rad
     damping_kd: 1.0              # PASSIVE / DAMPING: kp = 0, this kd
     status_period_s: 0.1         # ControllerStatus and diagnostics (also published on every mode change)
+    sim_clock_timeout_s: 3.0     # use_sim_time: wall s without /clock moving (sim died or paused) -> DAMPING; 0: never
     expected_stage: -1           # -1: accept any stage
     expected_command_type: ""    # "velocity" | "goal" | "": accept either
     stance_leg: FL               # must equal the policy's designated stance leg

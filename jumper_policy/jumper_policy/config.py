@@ -59,6 +59,7 @@ class ControllerConfig:
     stand_kd: float = 1.0
     damping_kd: float = 1.0  # PASSIVE and DAMPING: kp = 0, this kd, zero torque feed-forward
     status_period_s: float = 0.1
+    sim_clock_timeout_s: float = 3.0  # use_sim_time: wall s without /clock moving -> DAMPING (0: never)
     expected_stage: int = -1  # -1: any stage
     expected_command_type: str = ""  # "": either
     stance_leg: str = "FL"
@@ -76,6 +77,8 @@ class ControllerConfig:
                 raise ValueError(f"robot.{name} has {len(getattr(self.robot, name))} entries, robot has {n} joints")
         if self.control_period_s < 0.0:
             raise ValueError("control_period_s must be >= 0")
+        if self.sim_clock_timeout_s < 0.0:
+            raise ValueError(f"sim_clock_timeout_s must be >= 0, got {self.sim_clock_timeout_s}")
         if self.stand_duration_s <= 0.0 or self.status_period_s <= 0.0:
             raise ValueError("stand_duration_s and status_period_s must be > 0")
         if not 0 <= self.realtime_priority <= 99:

@@ -237,17 +237,42 @@ class ControllerNode(Node):
 
     # -- the control loop ------------------------------------------------------------------------------------------
     def _sleep_until_sim(self, deadline_s: float) -> bool:
-        """Wait for the ROS clock to reach deadline_s; False if it jumped back (the simulator restarted its clock)."""
+        """Wait for the ROS clock to reach deadline_s; False if it jumped back (the simulator restarted its clock).
+
+        A clock that stops (the simulator died or was paused) would stop the ticks, and with them every staleness
+        check: after sim_clock_timeout_s of wall time without the clock moving, the controller trips to DAMPING and
+        sends the damping command.
+        """
         start = self._now_s()
+        last_moved, last_value, tripped = time.monotonic(), start, False
+        timeout = self.config.sim_clock_timeout_s
         while self._running:
             now = self._now_s()
             if now >= deadline_s:
                 return True
             if now < start - 1e-9:
                 return False
+            if now != last_value:
+                last_moved, last_value = time.monotonic(), now
+            elif timeout > 0.0 and not tripped and time.monotonic() - last_moved > timeout:
+                tripped = True
+                self._on_clock_stopped(time.monotonic() - last_moved)
             # wall sleep of the remaining sim time: right when the sim runs in real time, re-checked when slower
             time.sleep(min(max(deadline_s - now, 2e-4), 0.002))
         return False
+
+    def _on_clock_stopped(self, stalled_s: float) -> None:
+        from .supervisor import Trip
+
+        with self._lock:
+            mode = self.core.modes.mode
+            if mode.name in ("STAND", "POLICY"):
+                trip = self.core.supervisor.record(
+                    Trip("stale", f"the ROS clock (/clock) stopped for {stalled_s:.2f} s of wall time"))
+                self.core.modes.trip(str(trip), self._now_s())
+        if mode.name in ("STAND", "POLICY"):
+            self.get_logger().error(f"safety trip -> damping: /clock stopped for {stalled_s:.2f} s (wall)")
+            self._tick()  # publishes the damping command and the status at once
 
     def _set_priority(self) -> None:
         prio = self.config.realtime_priority
@@ -319,7 +344,9 @@ class ControllerNode(Node):
         self._last_refusal = refusal_kind
         if result.trip is not None:
             self.get_logger().error(f"safety trip -> damping: {result.trip}")
-        if result.mode != self._last_mode or now - self._last_status_s >= self.config.status_period_s:
+        # half a control period of slack: five 0.02 s ticks sum to just under 0.1 s in floating point
+        due = now - self._last_status_s >= self.config.status_period_s - 0.5 * self.core.control_period_s
+        if result.mode != self._last_mode or due:
             self._last_mode = result.mode
             self._last_status_s = now
             self._publish_status()

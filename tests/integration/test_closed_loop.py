@@ -265,10 +265,6 @@ def test_reliable_topic_rates_in_sim_time_and_monotonic_stamps(rate_sample):
     _check_rates(rate_sample, ["/episode_status", "/joint_command"], count_too=True)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "controller defect (jumper_policy/node.py _tick): status goes out when now - last >= status_period_s, and "
-    "with ticks every 0.02 s five periods sum to just under 0.1 s in floating point, so it waits a sixth tick: "
-    "8.33 Hz instead of 10 Hz. Requested from policy in /tmp/agent_status/requests.md"))
 def test_controller_status_rate_in_sim_time(rate_sample):
     _check_rates(rate_sample, ["/controller_status", "/diagnostics"], count_too=True)
 

@@ -53,6 +53,7 @@ class FakeRobot:
         rclpy.init()
         self.node = rclpy.create_node("fake_robot")
         self.sim_speed = sim_speed  # publish /clock at this fraction of real time (None: no sim clock)
+        self.sim_speed_stopped = False  # True: /clock stops, as when a simulator dies
         self.sim_time_s = 0.0
         if sim_speed is not None:
             from rosgraph_msgs.msg import Clock
@@ -89,7 +90,7 @@ class FakeRobot:
         while not self._stop:
             deadline += 0.005
             time.sleep(max(0.0, deadline - time.monotonic()))
-            if self.sim_speed is not None:
+            if self.sim_speed is not None and not self.sim_speed_stopped:
                 from rosgraph_msgs.msg import Clock
 
                 self.sim_time_s += 0.005 * self.sim_speed
@@ -266,3 +267,25 @@ def test_unknown_parameter_is_one_clear_startup_error(launcher, tmp_path):
     log = proc.tail(50)
     assert "cannot start: unknown controller parameters ['autostrat', 'supervisor.stale_imu']" in log
     assert "Traceback" not in log
+
+
+def test_use_sim_time_damps_when_the_sim_clock_stops(launcher, contract, tmp_path, contract_factory,
+                                                     linear_policy_writer):
+    """A dead simulator stops /clock, and with it the ticks: the wall-clock watchdog still goes to DAMPING."""
+    path = tmp_path / "policy.onnx"
+    linear_policy_writer(path, _flat_contract(contract_factory))
+    robot = FakeRobot(contract.joint_names, sim_speed=1.0)
+    try:
+        proc = launcher.start("jumper_policy", "controller", params={
+            "policy_path": str(path), "autostart": True, "stand_duration_s": 0.2, "use_sim_time": True,
+            "sim_clock_timeout_s": 0.5})
+        robot.wait(lambda: robot.mode() == ControllerStatus.MODE_POLICY, 20.0, f"POLICY mode\n{proc.tail()}")
+        robot.sim_speed_stopped = True
+        robot.sending = False
+        robot.wait(lambda: robot.mode() == ControllerStatus.MODE_DAMPING, 10.0, f"DAMPING\n{proc.tail()}")
+        assert "clock" in robot.status[-1].last_trip_reason
+        last = robot.commands[-1][1]
+        assert max(last.kp) == 0.0  # the damping command went out although no tick was due
+        launcher.check_alive()
+    finally:
+        robot.close()
