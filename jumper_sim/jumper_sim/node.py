@@ -25,6 +25,7 @@ if not os.environ.get("DISPLAY"):
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
 from jumper_msgs.msg import EpisodeStatus, HeightMap, JointCommand  # noqa: E402
 from jumper_msgs.srv import ResetSim  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
@@ -87,6 +88,8 @@ class SimNode(Node):
                                                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.status_pub = self.create_publisher(EpisodeStatus, t.episode_status, reliable)
         self.rtf_pub = self.create_publisher(Float64, t.real_time_factor, reliable)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_rejected = 0
         self.create_subscription(JointCommand, t.joint_command, self._on_command,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.create_service(ResetSim, t.reset_service, self._on_reset)
@@ -283,6 +286,25 @@ class SimNode(Node):
         if path is not None:
             self.get_logger().info(f"video written to {path}")
 
+    def _publish_diagnostics(self) -> None:
+        """Once a second of wall time: real-time factor, episode, rejected commands, command-timeout damping."""
+        rejected = self.core.rejected_commands
+        status = DiagnosticStatus(name="jumper_sim: sim_node", hardware_id="mujoco")
+        if self._damping or rejected > self._diag_rejected:
+            status.level = DiagnosticStatus.WARN
+            status.message = "damping: no fresh JointCommand" if self._damping else "JointCommands rejected"
+        else:
+            status.level, status.message = DiagnosticStatus.OK, "running"
+        self._diag_rejected = rejected
+        values = {"real_time_factor": f"{self._rtf:.3f}", "clock_mode": self.config.clock_mode,
+                  "sim_time_s": f"{self._clock_s:.3f}", "terrain": self.core.kind, "level": str(self.core.level),
+                  "episode_index": str(self.core.episode_index), "rejected_commands": str(rejected),
+                  "command_timeout_damping": str(self._damping).lower()}
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = _stamp(self._clock_s)
+        self.diag_pub.publish(msg)
+
     def _run(self) -> None:
         cfg = self.config
         wall_start, clock_start = time.perf_counter(), self._clock_s
@@ -305,6 +327,7 @@ class SimNode(Node):
             if now - rtf_wall >= 1.0:
                 self._rtf = (self._clock_s - rtf_clock) / (now - rtf_wall)
                 self.rtf_pub.publish(Float64(data=self._rtf))
+                self._publish_diagnostics()
                 rtf_wall, rtf_clock = now, self._clock_s
                 rtf_windows += 1
                 if rtf_windows % 30 == 1:

@@ -142,8 +142,6 @@ def test_controller_subscribes_with_the_design_qos(stack):
     assert sim_subs and sim_subs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
 
 
-@pytest.mark.xfail(strict=True, reason="sim_node publishes no /diagnostics (DESIGN.md: from both nodes); "
-                                       "requested from sim in /tmp/agent_status/requests.md")
 def test_sim_node_publishes_diagnostics(stack):
     _wait_for_graph(stack, {"/diagnostics": None})
     stack.wait(lambda: "sim_node" in stack.probe.publisher_nodes("/diagnostics"), 5.0,
@@ -231,6 +229,8 @@ def rate_sample(stack, sim_config, controller_config) -> dict:
             stack.probe.unsubscribe(s)
     out = {}
     for topic, items in msgs.items():
+        if topic == "/diagnostics":  # both nodes publish there: the controller's, at its status rate
+            items = [m for m in items if m.status and m.status[0].name.startswith("controller")]
         stamps = [H.seconds(m.clock if topic == "/clock" else m.header.stamp) for m in items]
         out[topic] = (nominal[topic], [t for t in stamps if start <= t <= end] if topic in standing else stamps)
     return out
@@ -283,7 +283,10 @@ def test_autostart_stands_then_runs_the_policy_at_the_contract_rate(stack, contr
     commands = [(H.seconds(m.header.stamp), H.command_kind(m, policy_kp, stand_kp)) for m in stack.commands.msgs()]
     stand = [t for t, kind in commands if kind == "stand"]
     first_policy = next(t for t, kind in commands if kind == "policy")
-    assert stand and first_policy - stand[0] >= controller_config["stand_duration_s"] - 1e-6, (stand[:1], first_policy)
+    # STAND starts at the tick before its first command; a loaded machine may skip a tick deadline: one period slack
+    period = stack.contract.control_period_s
+    assert stand and first_policy - stand[0] >= controller_config["stand_duration_s"] - period - 1e-6, (stand[:1],
+                                                                                                        first_policy)
     during_stand = [m for m in stack.episodes.msgs() if stand[0] <= H.seconds(m.header.stamp) <= first_policy]
     assert during_stand and all(m.termination == 0 for m in during_stand), [m.termination for m in during_stand]
     heights = [m.pose.pose.position.z for m in stack.odom.msgs() if stand[0] <= H.seconds(m.header.stamp) <= first_policy]

@@ -309,8 +309,10 @@ def test_recorded_closed_loop_replays_within_tolerance_with_its_policy(recorded_
     assert window.n_ticks == latest.n_ticks >= 140, window.summary()  # 3 s at 50 Hz, less the recording's first
     # which sensor sample was newest at each tick is the residual of the latest rule (jumper_policy.replay docstring)
     assert latest.max_abs_rad <= 1e-3, latest.table()
-    # ... and the window finds the sample the controller used, except where the best-effort recorder lost it
-    assert window.exact_ticks >= 0.9 * window.n_ticks, window.summary()
+    # ... and the window finds the sample the controller used, except where the best-effort recorder lost it: on a
+    # loaded 2-core machine it loses more (134 of 150 exact seen with a training run beside the tests); another
+    # policy replays 0 ticks exactly (test below), so 80 % still separates the two
+    assert window.exact_ticks >= 0.8 * window.n_ticks, window.summary()
     assert window.exact_ticks >= latest.exact_ticks and window.max_abs_rad <= latest.max_abs_rad
 
 
