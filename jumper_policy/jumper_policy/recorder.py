@@ -144,6 +144,7 @@ def message_class(type_name: str):
 def main(args=None) -> None:
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
@@ -151,10 +152,11 @@ def main(args=None) -> None:
         def __init__(self):
             super().__init__("recorder")
             self.declare_parameter("output", "recording.mcap")
-            self.declare_parameter("topics", [""])
+            # dynamic typing: `-p topics:=[]` (an empty list has no element type) means "all topics" too
+            self.declare_parameter("topics", [""], ParameterDescriptor(dynamic_typing=True))
             self.declare_parameter("discovery_period_s", 1.0)
             out = self.get_parameter("output").value
-            wanted = [t for t in self.get_parameter("topics").value if t]
+            wanted = [str(t) for t in (self.get_parameter("topics").value or []) if t]
             self.sink = McapSink(out)
             self._wanted = set(wanted)
             self._subs = {}
