@@ -3,13 +3,14 @@
 Rows:
   mj_step        one Go2, one MjData, the leg-swinging gait of bench_heightmap.py over the feature zone of each kind
                  at level 9, collision hfield vs boxes: physics steps/s, mean contacts, terrain geoms.
-  BatchedSim     N = 64 envs, 2 threads, decimation 5, the same gait, envs spread over the tiles' spawn points (reset
-                 every 5 s of sim time): env-steps/s on the T4_stairs and T6_stones level-9 tiles and on the stage-2
-                 and stage-3 playgrounds (config/train/stage2.yaml: T3/T4 kinds at 0.05 m; stage3.yaml: T5_gap +
-                 2-D stepping stones, 4 m tiles), hfield vs boxes.
+  BatchedSim     N = 64 envs, 2 threads, decimation 5, the same gait; an env that falls 0.5 m (into a pit) starts
+                 again at once, all every 5 s of sim time. env-steps/s on the T4_stairs and T6_stones level-9 tiles
+                 and on the stage-2 and stage-3 playgrounds (config/train/stage2.yaml: T3/T4 kinds at 0.05 m;
+                 stage3.yaml: T5_gap + 2-D stepping stones, 4 m tiles), envs on the tiles' spawn points or over the
+                 features (random tile, 0-4 m past the spawn point), hfield vs boxes.
   build          geoms and plan + compile time of the box model of the full stage-3 playground and of all 7 kinds.
 Each rate is the best of three short runs (the CPU is shared with other work).
-Usage: python bench/bench_terrain_geoms.py [--quick] [--no-write]    (about 90 s; --quick about 30 s)
+Usage: python bench/bench_terrain_geoms.py [--quick] [--no-write]    (about 2 min; --quick about 40 s)
 """
 
 from __future__ import annotations
@@ -38,24 +39,29 @@ FEATURE_XY = {"T3_rough": (3.0, 0.0), "T4_slope": (3.0, 0.0), "T4_stairs": (2.2,
 
 
 def bench_batched(model, starts_xy: np.ndarray, field: terrain.HeightField, seconds: float,
-                  n_envs: int = 64) -> tuple[float, float]:
-    """(env-steps per second, share of unstable env-steps) of n_envs robots swinging their legs."""
+                  n_envs: int = 64) -> tuple[float, float, float]:
+    """(env-steps per second, share of unstable env-steps, share of env-steps that ended in a fall reset)."""
     physics = PhysicsConfig()
     sim = BatchedSim(model, n_envs, n_threads=2, decimation=physics.decimation)
     xy = starts_xy[np.arange(n_envs) % len(starts_xy)]
     qpos = np.stack([home_qpos(model, xy=tuple(p), z=spawn_height(field, tuple(p))) for p in xy])
     sim.set_state(np.arange(n_envs), qpos)
     phase = np.random.default_rng(0).uniform(0, 2 * np.pi, (n_envs, 12))
-    steps, unstable, k = 0, 0, 0
+    steps, unstable, falls, k = 0, 0, 0, 0
     start = time.perf_counter()
     while time.perf_counter() - start < seconds:
         sim.step(robot.DEFAULT_JOINT_POS + 0.35 * np.sin(2 * np.pi * 2.0 * k * sim.control_dt_s + phase))
         steps += n_envs
         unstable += int(sim.unstable.sum())
         k += 1
+        # as training does: an env that fell (into a pit) or went unstable starts again at once
+        fallen = np.flatnonzero((sim.base_pos_w[:, 2] < qpos[:, 2] - 0.5) | sim.unstable)
+        falls += fallen.size
         if k % 250 == 0:
-            sim.set_state(np.arange(n_envs), qpos)
-    return steps / (time.perf_counter() - start), unstable / steps
+            fallen = np.arange(n_envs)
+        if fallen.size:
+            sim.set_state(fallen, qpos[fallen])
+    return steps / (time.perf_counter() - start), unstable / steps, falls / steps
 
 
 def stage_playgrounds(cfg: terrain.TerrainConfig) -> dict[str, terrain.Playground]:
@@ -103,14 +109,22 @@ def main() -> None:
     for kind in ("T4_stairs", "T6_stones"):
         t = terrain.make_terrain(kind, 9, 0, cfg)
         cases.append((f"{kind} level 9 tile", t.height_field, np.array([FEATURE_XY[kind]])))
+    rng = np.random.default_rng(0)
     for name, pg in stage_playgrounds(cfg).items():
-        cases.append((name, pg.height_field, pg.origins_xy_m.reshape(-1, 2)))
+        # two placements: the tiles' spawn points (start platforms, where episodes begin), and over the features (a
+        # random tile each, 0-4 m past its spawn point; over a pit it falls in and starts again, again and again)
+        origins = pg.origins_xy_m.reshape(-1, 2)
+        picks = origins[rng.integers(0, len(origins), 64)]
+        cases.append((f"{name}, spawn points", pg.height_field, origins))
+        cases.append((f"{name}, over the features", pg.height_field,
+                      picks + np.stack([rng.uniform(0.0, 4.0, 64), np.zeros(64)], 1)))
     for name, field, starts in cases:
         for mode in MODES:
             model = build_model(physics, with_collision(field, mode))
-            rate, bad = best_of(3, bench_batched, model, starts, field, seconds / 2)
+            rate, bad, falls = best_of(3, bench_batched, model, starts, field, seconds / 2)
             add(f"BatchedSim N=64, 2 threads, {name}, {mode}", f"{rate:,.0f} env-steps/s",
-                f"{ModelIndex.of(model).terrain_geoms.size} terrain geoms, {bad:.2%} unstable env-steps")
+                f"{ModelIndex.of(model).terrain_geoms.size} terrain geoms, {bad:.2%} unstable, "
+                f"{falls:.1%} of env-steps end in a fall reset")
 
     full = terrain.make_playground(terrain.KINDS, terrain.N_LEVELS, 0, cfg).height_field
     for name, field in (("stage-3 playground", stage_playgrounds(cfg)["stage-3 playground"].height_field),

@@ -87,6 +87,8 @@ def _rectangles_from_keys(keys: np.ndarray, valid: np.ndarray, row_range: tuple[
     out: list[tuple[int, int, int, int, int]] = []
     open_rects: dict[tuple[int, int, int], int] = {}
     r_begin, r_end = row_range
+    needed_rows = np.flatnonzero(needed.any(axis=1)) if needed is not None else np.array([r_end - 1])
+    last_needed = int(needed_rows[-1]) if needed_rows.size else r_begin - 1
     for r in range(r_begin, r_end):
         row_valid = valid[r]
         seen: dict[tuple[int, int, int], int] = {}
@@ -112,7 +114,7 @@ def _rectangles_from_keys(keys: np.ndarray, valid: np.ndarray, row_range: tuple[
             if key not in seen:
                 out.append((r0, r, key[0], key[1], key[2]))
         open_rects = seen
-        if not open_rects and needed is not None and not needed[r + 1:r_end].any():
+        if not open_rects and r >= last_needed:
             break
     else:
         for key, r0 in open_rects.items():
@@ -302,13 +304,21 @@ def _plan(field: Any, base_depth_m: float, forced_hfield: np.ndarray | None) -> 
     rows_with = np.flatnonzero(boxable.any(axis=1))
     n_flat = 0
     if rows_with.size:
-        levels = np.unique(box_h[boxable])
-        zero_keys = np.zeros_like(q[:-1, :-1])
-        for level in levels.tolist():
-            needed = boxable & (box_h == level)
-            rows = np.flatnonzero(needed.any(axis=1))
-            allowed = boxable & (box_h >= level)
-            for r0, r1, c0, c1, _ in _rectangles_from_keys(zero_keys, allowed, (int(rows[0]), n_rows), needed):
+        cell_rows, _ = np.nonzero(boxable)
+        levels, inverse = np.unique(box_h[boxable], return_inverse=True)
+        # the rows each level occupies: its rectangles only need those (the masks of a 7M-cell playground are dear)
+        first_row = np.full(levels.size, n_rows, dtype=np.int64)
+        last_row = np.full(levels.size, -1, dtype=np.int64)
+        np.minimum.at(first_row, inverse, cell_rows)
+        np.maximum.at(last_row, inverse, cell_rows)
+        for k, level in enumerate(levels.tolist()):
+            ra, rb = int(first_row[k]), int(last_row[k]) + 1
+            band = box_h[ra:rb]
+            needed = boxable[ra:rb] & (band == level)
+            allowed = boxable[ra:rb] & (band >= level)
+            for r0, r1, c0, c1, _ in _rectangles_from_keys(np.zeros(band.shape, np.int64), allowed, (0, rb - ra),
+                                                           needed):
+                r0, r1 = r0 + ra, r1 + ra
                 top = level * _QUANTUM_M
                 pos.append((x0 + (c0 + c1) * res / 2.0, y0 + (r0 + r1) * res / 2.0, (top + bottom) / 2.0))
                 half.append(((c1 - c0) * res / 2.0, (r1 - r0) * res / 2.0, (top - bottom) / 2.0))
