@@ -24,7 +24,7 @@ def randomize_envs(sim: BatchedSim, env_ids: np.ndarray, rng: np.random.Generato
     friction = sim.model_field("geom_friction")
     mu = rng.uniform(*cfg.friction, size=k)
     friction[ids[:, None], index.foot_geoms[None, :], 0] = mu[:, None]
-    friction[ids, index.terrain_geom, 0] = mu
+    friction[ids[:, None], index.terrain_geoms[None, :], 0] = mu[:, None]  # every terrain geom (boxes mode)
     frictionloss = sim.model_field("dof_frictionloss")
     frictionloss[ids[:, None], dofs[None, :]] = nominal.dof_frictionloss[dofs] * rng.uniform(
         *cfg.frictionloss_scale, size=(k, dofs.size))

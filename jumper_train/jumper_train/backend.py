@@ -72,8 +72,11 @@ class MujocoBackend:
         n = self.n_envs
         m = self.model
         friction = self._sim.model_field("geom_friction")
-        terrain_geom = self.index.terrain_geom
-        friction[:, terrain_geom, 0] = rng.uniform(*cfg.floor_friction, size=n)
+        # MuJoCo takes the friction of the geom with the higher priority: the feet (priority 1). The floor's alone
+        # would change nothing, so the draw goes to the feet and to every terrain geom (box terrains have many).
+        mu = rng.uniform(*cfg.floor_friction, size=n)
+        friction[:, self.index.foot_geoms, 0] = mu[:, None]
+        friction[:, self.index.terrain_geoms, 0] = mu[:, None]
         mass = self._sim.model_field("body_mass")
         mass[:] = m.body_mass[None, :] * rng.uniform(*cfg.link_mass_scale, size=(n, m.nbody))
         base = self.index.base_body

@@ -37,7 +37,7 @@ def make_stones_2d_playground(kinds: tuple[str, ...], n_levels: int, seed: int, 
     ly = cfg.tile_size_y_m
     # each column's field has one padding row at its +y edge; the next column's first row replaces it
     blocks = [p.height_field.heights_m[:-1] for _, p in columns[:-1]] + [columns[-1][1].height_field.heights_m]
-    field = HeightField(np.vstack(blocks), cfg.resolution_m, (0.0, 0.0))
+    field = HeightField(np.vstack(blocks), cfg.resolution_m, (0.0, 0.0), collision=cfg.collision)
 
     def shifted(c: int, xy) -> tuple[float, float]:
         return (float(xy[0]), float(xy[1]) + c * ly)
