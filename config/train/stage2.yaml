@@ -29,7 +29,9 @@ env:
   height_grid_body: {rows: 17, cols: 11, resolution_m: 0.1}
   height_grid_foot: {rows: 9, cols: 9, resolution_m: 0.05}
   # 5 cm heightfield cells: T3/T4 need no finer grid, and mj_step is 2-3x cheaper than at 2.5 cm (bench/RESULTS.md)
-  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0, params: {resolution_m: 0.05}}
+  # collision boxes for the flat pieces (stairs, slopes; rough ground stays an hfield): 1.4-2.3x the env-steps/s of
+  # an all-hfield playground (bench/bench_terrain_geoms.py); the heights the robot sees are the same HeightField
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0, params: {resolution_m: 0.05, collision: boxes}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it
   commands: {type: velocity, zero_fraction: 0.0, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],

@@ -30,7 +30,9 @@ env:
   # T6_stones on the paper's 2-D curriculum (Table IV): axis 0 = gap spacing (entry gap, stone gap), axis 1 =
   # stone size, one playground column per size level; T5_gap uses axis 0 only. 4 m wide tiles keep the
   # 11-column height field at 5.6 M samples (12.5 cm stones need the 2.5 cm grid).
-  terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true, params: {tile_size_y_m: 4.0}}
+  # collision boxes for platforms, landings and gap edges (stones past the box budget stay hfield): ~2.3x on the
+  # platforms, ~1.05x out on the stones (bench/bench_terrain_geoms.py)
+  terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true, params: {tile_size_y_m: 4.0, collision: boxes}}
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
   commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5]}
   init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: false}
