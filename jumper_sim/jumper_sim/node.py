@@ -368,9 +368,6 @@ class SimNode(Node):
             # marked before /clock goes out: a fast controller's answer must count even if it beats the wait
             self._boundary_seq = self._command_seq
             self._must_wait = True
-        if k % self._every["clock"] == 0:
-            self._clock_msg.clock = stamp
-            self.clock_pub.publish(self._clock_msg)
         publish_joints = k % self._every["joint_state"] == 0
         publish_imu = k % self._every["imu"] == 0
         if publish_joints or publish_imu:
@@ -383,6 +380,11 @@ class SimNode(Node):
             self._publish_odom(stamp)
         if k % self._every["heightmap"] == 0:
             self._publish_heightmaps(stamp)
+        # /clock after the sensor messages of the same instant: a use_sim_time controller that ticks when the clock
+        # reaches its deadline has then been sent the data stamped with that time
+        if k % self._every["clock"] == 0:
+            self._clock_msg.clock = stamp
+            self.clock_pub.publish(self._clock_msg)
         # checked every 10 physics steps (contact flags accumulate in between), published at its rate and at
         # once when the termination changes
         status_due = k % self._every["episode_status"] == 0
