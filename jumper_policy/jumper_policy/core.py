@@ -380,6 +380,13 @@ class ControllerCore:
         result = TickResult(command=None, mode=self.modes.mode, compute_s=0.0)  # type: ignore[arg-type]
         if self.supervisor.estop_latched and self.modes.mode != Mode.DAMPING:
             result.transitions.append(self.modes.trip("estop: latched", now_s).message)
+        if (self.modes.mode == Mode.PASSIVE and self.config.autostart and "joint_states" in self.latest.rx_s
+                and not self.supervisor.estop_latched):
+            # autostart: STAND from the first tick that has a joint state, commanded in this same tick (a damping
+            # command first would let a simulator's held start pose sag until the next tick)
+            t = self.request_mode("stand", now_s)
+            if t.ok:
+                result.transitions.append(t.message)
         mode = self.modes.mode
         command = None
         if mode in (Mode.STAND, Mode.POLICY):

@@ -80,8 +80,8 @@ def test_autostart_passive_stand_policy(setup):
     core, robot = setup
     results = run(core, robot, 0.0, 12)
     modes = [r.mode for r in results]
-    assert modes[0] == Mode.STAND  # first tick: PASSIVE commands damping, then asks to stand
-    assert results[0].command.kp.max() == 0.0
+    assert modes[0] == Mode.STAND  # first tick with a joint state: STAND at once, from the measured pose
+    assert np.allclose(results[0].command.kp, 40.0) and np.allclose(results[0].command.position, robot.q)
     assert Mode.POLICY in modes and modes[-1] == Mode.POLICY
     stand = results[1].command  # one period into a 0.1 s stand-up: 20 % of the way from the measured pose
     default = np.asarray(core.config.robot.default_joint_pos)
