@@ -192,7 +192,16 @@ def test_sim_node_topics_rates_commands_and_services(launcher, probe, repo_root)
     for command in bad:
         probe.command(**command)
         time.sleep(0.1)  # the subscription keeps the last command only
-    _wait(lambda: "(4 so far)" in proc.tail(200), 10.0, "the 4th rejection warning", launcher)
+
+    def fourth_logged() -> bool:
+        # a busy sim may take a command off its depth-1 queue after the next one replaced it: resend the last
+        if "(4 so far)" in proc.tail(200):
+            return True
+        probe.command(**bad[-1])
+        time.sleep(0.1)
+        return False
+
+    _wait(fourth_logged, 10.0, "the 4th rejection warning", launcher)
     before = probe.clock()
     _wait(lambda: probe.clock() > before + 0.5, 10.0, "the clock to keep advancing", launcher)
     log = proc.tail(200)
