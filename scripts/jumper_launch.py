@@ -114,8 +114,14 @@ class Launcher:
             try:
                 proc.popen.wait(timeout_s)
             except subprocess.TimeoutExpired:
-                os.killpg(proc.popen.pid, signal.SIGKILL)
-                proc.popen.wait(timeout_s)
+                try:
+                    os.killpg(proc.popen.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                try:
+                    proc.popen.wait(timeout_s)
+                except subprocess.TimeoutExpired:
+                    pass  # unkillable (e.g. stuck in the kernel): reported by returncode None, never a hang here
         return proc.popen.returncode
 
     def stop_all(self, timeout_s: float = 5.0) -> None:

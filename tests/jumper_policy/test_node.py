@@ -77,10 +77,16 @@ class FakeRobot:
         self._stop = False
         self._executor = rclpy.executors.SingleThreadedExecutor()
         self._executor.add_node(self.node)
-        self._spin = threading.Thread(target=self._executor.spin, daemon=True)
+        self._spin = threading.Thread(target=self._spin_loop, daemon=True)
         self._spin.start()
         self._pub = threading.Thread(target=self._publish_loop, daemon=True)
         self._pub.start()
+
+    def _spin_loop(self) -> None:
+        # spin_once with a stop flag instead of executor.spin(): close() ends the loop before it shuts rclpy down
+        # (a spin() still running on a shut-down context busy-looped with the GIL and stalled the test's teardown)
+        while not self._stop:
+            self._executor.spin_once(timeout_sec=0.05)
 
     def _on_cmd(self, msg: JointCommand) -> None:
         self.commands.append((time.monotonic(), msg))
@@ -128,6 +134,7 @@ class FakeRobot:
     def close(self) -> None:
         self._stop = True
         self._pub.join(timeout=1.0)
+        self._spin.join(timeout=2.0)
         self._executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown()

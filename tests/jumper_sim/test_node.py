@@ -71,7 +71,8 @@ class Probe:
         self.step = self.node.create_client(Trigger, "/sim/step")
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin_loop, daemon=True)
         self.thread.start()
 
     def _record(self, topic: str, msg) -> None:
@@ -109,7 +110,15 @@ class Probe:
         msg.effort = [0.0] * n
         self.cmd_pub.publish(msg)
 
+    def _spin_loop(self) -> None:
+        # spin_once with a stop flag: close() ends the loop before rclpy shuts down (a spin() left running on a
+        # shut-down context can busy-loop with the GIL and stall the teardown)
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.05)
+
     def close(self) -> None:
+        self._stop = True
+        self.thread.join(timeout=2.0)
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
