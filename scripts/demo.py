@@ -42,16 +42,16 @@ def find_policy(explicit: str | None) -> Path:
         if not path.is_file():
             raise SystemExit(f"demo: policy {path} does not exist")
         return path
+    from jumper_policy.core import find_default_policy  # the controller's own rule: stage 3, else the highest
+
     root = REPO / "models" / "policies"
-    for stage in (3, 2, 1, 0):
-        path = root / f"stage{stage}" / "policy.onnx"
-        if path.is_file():
-            return path
+    path = find_default_policy([root])
+    if path is not None:
+        return path
     raise SystemExit(f"demo: no exported policy under {root} (train one: jumper-train stage 0 --out runs/stage0)")
 
 
 def policy_stage(path: Path) -> int:
-    sys.path.insert(0, str(REPO / "jumper_policy"))
     from jumper_policy.contract import read_from_onnx
 
     return int(read_from_onnx(path).stage)
@@ -332,7 +332,7 @@ def render_video(recording: Path, path: Path, terrain: str, level: int, seed: in
             data.qpos[joint_qpos[name]] = angle
         mujoco.mj_forward(model, data)
         recorder.maybe_capture(model, data, t - odom[0][0])
-    n = len(recorder._frames)
+    n = recorder.n_frames
     recorder.close()
     return n
 

@@ -84,9 +84,10 @@ def export_stage0_policies(out_dir: pathlib.Path, seeds=(1, 2)) -> list[pathlib.
 
 
 def shipped_policy() -> pathlib.Path | None:
-    """The highest-stage policy shipped under models/policies/stageN/, if any."""
-    found = sorted(REPO.glob("models/policies/stage*/policy.onnx"), key=lambda p: p.parent.name)
-    return found[-1] if found else None
+    """The policy the controller and the demo pick under models/policies/stageN/ (stage 3, else the highest)."""
+    from jumper_policy.core import find_default_policy
+
+    return find_default_policy([REPO / "models" / "policies"])
 
 
 # -- the probe ------------------------------------------------------------------------------------------------------
