@@ -11,6 +11,9 @@ env:
   episode_length_s: 20.0
   physics: {timestep_s: 0.004, decimation: 5, kp: 35.0, kd: 0.5}
   stance_leg: FL
+  # the ROS loop delivers a command ~3 ms after its sensors (bench_controller); a stage-0 policy trained at 0 ms fell
+  # in 1/3 of closed-loop starts at 3-4 ms (jumper-train sim2sim). Drawn per episode: 0, 4 or 8 ms.
+  action_latency_s: [0.0, 0.008]
   action_scale: 0.3
   action_clip: 10.0
   privileged_critic: true

@@ -25,6 +25,7 @@ from jumper_sim.model import ModelIndex, home_qpos
 
 _STAGE_ACC = mujoco.mjtStage.mjSTAGE_ACC.value
 _STAGE_NONE = mujoco.mjtStage.mjSTAGE_NONE.value
+_STATE_CTRL = mujoco.mjtState.mjSTATE_CTRL.value
 
 
 def _slice_if_contiguous(indices: np.ndarray) -> slice | np.ndarray:
@@ -97,9 +98,17 @@ class BatchedSim:
         self.set_state(np.arange(n_envs), np.tile(home_qpos(model), (n_envs, 1)))
 
     # ----------------------------------------------------------------------------------------------- control
-    def step(self, q_target: np.ndarray, tau_ff: np.ndarray | float = 0.0, dq_target: np.ndarray | float = 0.0) -> None:
-        """Hold targets for `decimation` substeps: tau = clip(kp (q* - q) + kd (dq* - dq) + tau_ff, +-limit)."""
+    def step(self, q_target: np.ndarray, tau_ff: np.ndarray | float = 0.0, dq_target: np.ndarray | float = 0.0,
+             delay_substeps: np.ndarray | None = None) -> None:
+        """Hold targets for `decimation` substeps: tau = clip(kp (q* - q) + kd (dq* - dq) + tau_ff, +-limit).
+
+        delay_substeps (N,) ints in [0, decimation): action latency. Env i keeps the previous step's targets for its
+        first delay_substeps[i] substeps and switches to the new ones after, as a robot whose command arrives
+        delay * timestep late. None (or all zero) applies the new targets from the first substep.
+        """
         n = self.n_envs
+        delay = self._check_delay(delay_substeps)
+        previous = self._ctrl.copy() if delay is not None else None
         self._ctrl[:, self._pd] = _as_batch(q_target, n, "q_target")
         # the motor actuator carries tau_ff and the kd dq* half of the damping term (the PD bias has -kd dq)
         if np.isscalar(dq_target) and dq_target == 0.0:
@@ -111,11 +120,29 @@ class BatchedSim:
                 self._ctrl[:, self._ff] = _as_batch(tau_ff, n, "tau_ff")
         else:
             self._ctrl[:, self._ff] = _as_batch(tau_ff, n, "tau_ff") + self._kd * _as_batch(dq_target, n, "dq_target")
-        if self.decimation == 1:
+        if delay is not None:
+            # per substep controls: the previous targets while substep < delay, the new ones after
+            late = np.arange(self.decimation)[None, :] < delay[:, None]
+            control = np.where(late[:, :, None], previous[:, None, :], self._ctrl[:, None, :])
+            self._batch.rollout(self.decimation, control=control, control_spec=_STATE_CTRL,
+                                record=("sensordata",), out=self._record)
+        elif self.decimation == 1:
             self._batch.step()
         else:
             self._batch.rollout(self.decimation, record=("sensordata",), out=self._record)
         self._refresh()
+
+    def _check_delay(self, delay_substeps: np.ndarray | None) -> np.ndarray | None:
+        """Validated (N,) int64 delays, or None when there is no delay to apply."""
+        if delay_substeps is None:
+            return None
+        delay = np.asarray(delay_substeps)
+        if delay.shape != (self.n_envs,) or not np.issubdtype(delay.dtype, np.integer):
+            raise ValueError(f"delay_substeps: expected ({self.n_envs},) integers, got {delay.dtype} {delay.shape}")
+        if delay.min() < 0 or delay.max() >= self.decimation:
+            raise ValueError(f"delay_substeps: values must be in [0, {self.decimation}) (the decimation), got "
+                             f"[{delay.min()}, {delay.max()}]")
+        return delay.astype(np.int64) if delay.any() else None
 
     def set_gains(self, kp: np.ndarray | float, kd: np.ndarray | float, env_ids: np.ndarray | None = None) -> None:
         """Per-env PD gains (scalars, (12,) or (k,12)); they stay until changed. Negative gains are rejected."""

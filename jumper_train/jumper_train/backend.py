@@ -28,7 +28,7 @@ class Backend(Protocol):
     forbidden_contact: np.ndarray
     unstable: np.ndarray
 
-    def step(self, q_target: np.ndarray) -> None: ...
+    def step(self, q_target: np.ndarray, delay_substeps: np.ndarray | None = None) -> None: ...
 
     def set_state(self, env_ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray | None = None) -> None: ...
 
@@ -58,8 +58,8 @@ class MujocoBackend:
         # readout arrays (base_pos_w, joint_pos, ...) are the BatchedSim's, refreshed by every step/set_state
         return getattr(self._sim, name)
 
-    def step(self, q_target: np.ndarray) -> None:
-        self._sim.step(q_target)
+    def step(self, q_target: np.ndarray, delay_substeps: np.ndarray | None = None) -> None:
+        self._sim.step(q_target, delay_substeps=delay_substeps)
 
     def set_state(self, env_ids: np.ndarray, qpos: np.ndarray, qvel: np.ndarray | None = None) -> None:
         self._sim.set_state(env_ids, qpos, qvel)

@@ -144,8 +144,15 @@ class EnvConfig:
     randomization: RandomizationConfig = RandomizationConfig()
     envelope: EnvelopeConfig = EnvelopeConfig()
     metrics: MetricsConfig = MetricsConfig()
+    # Action latency (s), drawn per env and episode, uniform over the whole physics substeps in [low, high]: the
+    # first k substeps of every control step still run the previous targets. A ROS loop or a robot delivers the
+    # command a few ms after the sensors it came from; a policy trained at zero latency may never have seen that.
+    action_latency_s: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self):
+        low, high = self.action_latency_s
+        if not 0.0 <= low <= high:
+            raise ConfigError(f"env.action_latency_s {list(self.action_latency_s)}: need 0 <= low <= high")
         if self.n_envs < 1 or self.n_threads < 1:
             raise ConfigError("env.n_envs and env.n_threads must be >= 1")
         if self.stance_leg not in ("FR", "FL", "RR", "RL"):

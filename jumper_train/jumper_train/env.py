@@ -23,7 +23,7 @@ from jumper_sim.config import PhysicsConfig, from_mapping
 from jumper_sim.heightmap import sample_grid_relative
 
 from .backend import make_backend
-from .config import EnvConfig, GridConfig
+from .config import ConfigError, EnvConfig, GridConfig
 from .curriculum import Curriculum
 from .terms import EnvState, RewardManager, TerminationManager, track_lin_vel_exp
 
@@ -84,6 +84,8 @@ class JumperEnv:
         self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))
         if cfg.randomization.enabled:
             self.backend.randomize(self.rng, cfg.randomization)
+        self.latency_range_substeps = self._latency_range(cfg.action_latency_s)
+        self.latency_substeps = np.zeros(self.n, dtype=np.int64)  # this episode's action latency per env
 
         self.contract = self._make_contract()
         self.builder = ObservationBuilder.from_contract(self.contract)
@@ -160,6 +162,15 @@ class JumperEnv:
         return self.height_field.sample(xy)
 
     # ----------------------------------------------------------------------------------------------- resets
+    def _latency_range(self, latency_s: tuple[float, float]) -> tuple[int, int]:
+        """(low, high) whole physics substeps of action latency; high must stay below one control period."""
+        timestep = self.physics.timestep_s
+        low, high = (int(round(v / timestep)) for v in latency_s)
+        if high >= self.physics.decimation:
+            raise ConfigError(f"env.action_latency_s {list(latency_s)}: {high} substeps of {timestep} s reach the "
+                              f"control period ({self.physics.decimation} substeps); keep it below {self.dt} s")
+        return low, high
+
     def reset(self) -> tuple[np.ndarray, np.ndarray]:
         """Reset every env; returns (obs, critic_obs)."""
         ids = np.arange(self.n)
@@ -197,6 +208,9 @@ class JumperEnv:
         qpos[:, ix.joint_qpos] = self.default_joint_pos + self.rng.uniform(
             -init.joint_noise_rad, init.joint_noise_rad, size=(k, robot.N_JOINTS))
         self.backend.set_state(ids, qpos)
+        low, high = self.latency_range_substeps
+        if high > 0:  # drawn only when configured: zero-latency runs keep their random stream
+            self.latency_substeps[ids] = self.rng.integers(low, high + 1, size=k)
         self.episode_step[ids] = 0
         self.action[ids] = 0.0
         self.last_action[ids] = 0.0
@@ -338,7 +352,8 @@ class JumperEnv:
         self.last_action[:] = self.action
         self.action[:] = actions
         self.prev_joint_vel[:] = self.backend.joint_vel
-        self.backend.step(action_to_joint_targets(self.contract, actions))
+        self.backend.step(action_to_joint_targets(self.contract, actions),
+                          self.latency_substeps if self.latency_range_substeps[1] > 0 else None)
         self.episode_step += 1
 
         state = self._state()
@@ -443,7 +458,7 @@ class JumperEnv:
     # ------------------------------------------------------------------------------------------ checkpoints
     _BUFFERS = ("episode_step", "initial_episode_step", "action", "last_action", "last_last_action",
                 "prev_joint_vel", "command", "command_timer", "origin_w", "goal_w", "goal_half", "goal_start_dist",
-                "episode_return", "kind_ids")
+                "episode_return", "kind_ids", "latency_substeps")
 
     def state_dict(self) -> dict[str, Any]:
         """Everything --resume needs to continue exactly: physics state, episode buffers, curriculum, RNG."""

@@ -72,6 +72,46 @@ def test_batch_equals_a_plain_mj_step_loop(model, decimation):
         np.testing.assert_array_equal(sim.joint_torque[env], data.sensordata[index.torque])
 
 
+def test_delayed_targets_equal_a_plain_loop_that_switches_late(model):
+    """Action latency: env i keeps the previous targets for its first delay[i] substeps of every control step."""
+    n_envs, n_control_steps, decimation = 3, 20, PHYSICS.decimation
+    delays = np.array([0, 2, decimation - 1])
+    rng = np.random.default_rng(1)
+    targets = robot.DEFAULT_JOINT_POS + rng.uniform(-0.4, 0.4, size=(n_control_steps, n_envs, 12))
+    tau_ff = rng.uniform(-2.0, 2.0, size=(n_control_steps, n_envs, 12))
+    sim = BatchedSim(model, n_envs=n_envs, n_threads=2, decimation=decimation)
+    start = np.tile(home_qpos(model), (n_envs, 1))
+    sim.set_state(np.arange(n_envs), start)
+    batched = []
+    for k in range(n_control_steps):
+        sim.step(targets[k], tau_ff=tau_ff[k], delay_substeps=delays)
+        batched.append(sim.qpos)
+    index = ModelIndex.of(model)
+    for env in range(n_envs):
+        data = mujoco.MjData(model)
+        data.qpos[:] = start[env]
+        previous_q, previous_ff = start[env, index.joint_qpos], np.zeros(12)  # the reset pose is held at first
+        for k in range(n_control_steps):
+            for substep in range(decimation):
+                late = substep < delays[env]
+                data.ctrl[index.pd_ctrl] = previous_q if late else targets[k, env]
+                data.ctrl[index.ff_ctrl] = previous_ff if late else tau_ff[k, env]
+                mujoco.mj_step(model, data)
+            previous_q, previous_ff = targets[k, env], tau_ff[k, env]
+            np.testing.assert_array_equal(batched[k][env], data.qpos, err_msg=f"env {env} control step {k}")
+    # the delay changes the motion: a latency that were ignored would make envs 1 and 2 equal to env 0's plain run
+    assert not np.array_equal(batched[-1][1], batched[-1][0])
+
+
+def test_bad_delays_are_rejected(model):
+    sim = BatchedSim(model, n_envs=2, n_threads=1, decimation=PHYSICS.decimation)
+    target = np.tile(robot.DEFAULT_JOINT_POS, (2, 1))
+    for bad, match in ((np.array([0, PHYSICS.decimation]), "decimation"), (np.array([0, -1]), r"\[0, 5\)"),
+                       (np.array([0.0, 1.0]), "integers"), (np.array([1]), "integers")):
+        with pytest.raises(ValueError, match=match):
+            sim.step(target, delay_substeps=bad)
+
+
 def test_base_on_the_floor_sets_the_base_flag_only(model):
     sim = BatchedSim(model, n_envs=2, n_threads=1, decimation=PHYSICS.decimation)
     upside_down = home_qpos(model, z=0.05)  # box half-height 0.057: the (now lower) top face 7 mm in the floor

@@ -103,8 +103,8 @@ def test_a_diverged_simulation_is_reset_without_reward_or_nan(repo_root, small_c
     physics = env.backend.step
     seen = []
 
-    def step_and_record(q):
-        physics(q)
+    def step_and_record(q, delay_substeps=None):
+        physics(q, delay_substeps)
         seen.append(env.backend.unstable.copy())
 
     env.backend.step = step_and_record
