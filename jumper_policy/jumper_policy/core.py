@@ -134,6 +134,7 @@ class ControllerCore:
         self.policy_problems: list[str] = []
         self.needed = ["joint_states", "imu"]  # inputs the policy reads; heightmaps and odometry added per contract
         self._last_now = float("-inf")
+        self._episode_rx_s: float | None = None  # when the current episode index arrived (controller clock)
         self.policy_path = None if policy_path is None else pathlib.Path(policy_path)
         self._load_policy()
 
@@ -255,14 +256,34 @@ class ControllerCore:
         return self.modes.trip(str(trip), now_s).message
 
     def on_episode(self, episode_index: int, now_s: float) -> str | None:
-        """A new simulator episode: the robot was moved, so go back through STAND (and re-arm if configured)."""
-        previous, self.latest.episode_index = self.latest.episode_index, int(episode_index)
-        if previous is None or previous == episode_index:
+        """A new simulator episode: the robot was moved, so go back through STAND (and re-arm if configured).
+
+        Everything measured so far describes the robot before the reset (typically fallen), so it is all dropped:
+        the controller is then where it is at start-up, before the robot has been heard from, and no command is
+        computed from pre-reset data. The operator's inputs (cmd_vel, goal) are kept. By mode:
+        - STAND or POLICY: STAND again, its start pose the first joint state received from now on (tick). Until
+          that arrives nothing is sent: the simulator PD-holds the start pose after a reset until the first command
+          of the episode, so silence keeps the robot standing where a damping command would let it sag and a
+          "hold" could only be computed from pre-reset data. It arrives within a period or so (the simulator
+          publishes joint states at least at the control rate); none within the joint staleness limit
+          (stale_joint_periods) is a stale trip to DAMPING, as in STAND at any other time.
+        - DAMPING: with rearm_on_new_episode (and no e-stop latched) PASSIVE, and with autostart STAND from the first
+          joint state received from now on; otherwise still latched, damping commands as before.
+        - PASSIVE: nothing is sent until the next joint state (then damping, or with autostart STAND from it).
+        The EpisodeStatus can come before or after the first post-reset JointState; one that came before it is
+        dropped as well, which costs one joint-state period, never a stand-up from the old pose.
+        """
+        previous, episode = self.latest.episode_index, int(episode_index)
+        if previous is None or previous == episode:
+            self.latest.episode_index = episode
             return None
+        self.latest = _Latest(velocity_command=self.latest.velocity_command, goal_xy_w=self.latest.goal_xy_w,
+                              episode_index=episode)
+        self._episode_rx_s = now_s
         if self.modes.mode == Mode.DAMPING and self.config.rearm_on_new_episode and not self.supervisor.estop_latched:
             return self.modes.reset(now_s).message
-        if self.modes.mode == Mode.POLICY:
-            return self.modes.request(Mode.STAND, now_s, measured_pos=self._fresh_joint_pos(now_s)).message
+        if self.modes.mode in (Mode.STAND, Mode.POLICY):
+            return self.modes.restart_stand(now_s).message
         return None
 
     # -- modes -------------------------------------------------------------------------------------------------------
@@ -312,6 +333,15 @@ class ControllerCore:
         lim = self.supervisor.limit_command(target, self.latest.joint_pos, self.latest.joint_vel, kp, kd)
         n = self.n_joints
         return Command(lim.position, np.zeros(n), kp, kd, np.zeros(n))
+
+    def _pending_stand_waited_too_long(self, now_s: float) -> Trip | None:
+        """A STAND restarted by a new episode with no joint state since: a stale trip once that is too long."""
+        waited = math.inf if self._episode_rx_s is None else now_s - self._episode_rx_s
+        limit = self.config.supervisor.stale_joint_periods * self.control_period_s
+        if waited <= limit:
+            return None
+        return Trip("stale", f"no joint_states since the new episode {1e3 * waited:.1f} ms ago "
+                             f"(limit {1e3 * limit:.1f} ms)")
 
     def _trip(self, trip: Trip, now_s: float, result: TickResult) -> Command:
         self.supervisor.record(trip)
@@ -376,6 +406,8 @@ class ControllerCore:
             # "in the future" would never count as stale
             shift = now_s - self._last_now
             self.latest.rx_s = {k: t + shift for k, t in self.latest.rx_s.items()}
+            if self._episode_rx_s is not None:
+                self._episode_rx_s += shift
         self._last_now = now_s
         result = TickResult(command=None, mode=self.modes.mode, compute_s=0.0)  # type: ignore[arg-type]
         if self.supervisor.estop_latched and self.modes.mode != Mode.DAMPING:
@@ -389,11 +421,23 @@ class ControllerCore:
                 result.transitions.append(t.message)
         mode = self.modes.mode
         command = None
-        if mode in (Mode.STAND, Mode.POLICY):
+        if self.modes.stand_pending and "joint_states" not in self.latest.rx_s:
+            # a STAND restarted by a new episode, nothing heard since the reset: send nothing (see on_episode)
+            trip = self._pending_stand_waited_too_long(now_s)
+            if trip is None:
+                return self._finish(result, None, start)
+            command = self._trip(trip, now_s, result)
+        elif mode in (Mode.STAND, Mode.POLICY):
             needed = self.needed if mode == Mode.POLICY else ["joint_states"]
             trip = self.supervisor.check_stale(now_s, self.latest.rx_s, needed, self.control_period_s)
             if trip:
                 command = self._trip(trip, now_s, result)  # nothing is computed from stale inputs
+        if command is None and self.modes.stand_pending:
+            # the first joint state since the new episode (on_episode dropped the older ones), fresh (checked above)
+            t = self.modes.start_pending_stand(self.latest.joint_pos, now_s)
+            result.transitions.append(t.message)
+            if not t.ok:
+                command = self._trip(Trip("non_finite", f"joint_states after the reset: {t.message}"), now_s, result)
         if command is None and self.modes.mode == Mode.STAND:
             command = self._pd(
                 self.modes.stand_target(now_s),
@@ -409,18 +453,20 @@ class ControllerCore:
         elif command is None and self.modes.mode == Mode.POLICY:
             command = self._policy_command(now_s, result)
         if command is None and self.modes.mode == Mode.PASSIVE and "joint_states" not in self.latest.rx_s:
-            # Nothing is sent before the robot has been heard from: a simulator holds its start pose until the
-            # first command, and a damping command then would let it collapse before STAND could catch it.
-            result.mode = self.modes.mode
-            result.compute_s = time.perf_counter() - start
-            return result
+            # Nothing is sent before the robot has been heard from (at start-up and since a new episode): a
+            # simulator holds its start pose until the first command, and a damping command then would let it
+            # collapse before STAND could catch it.
+            return self._finish(result, None, start)
         if command is None:
             command = self._damping()
             if self.modes.mode == Mode.PASSIVE and self.config.autostart:
                 t = self.request_mode("stand", now_s)
                 if t.ok:
                     result.transitions.append(t.message)
+        return self._finish(result, command, start)
+
+    def _finish(self, result: TickResult, command: Command | None, start_perf_s: float) -> TickResult:
         result.command = command
         result.mode = self.modes.mode
-        result.compute_s = time.perf_counter() - start
+        result.compute_s = time.perf_counter() - start_perf_s
         return result

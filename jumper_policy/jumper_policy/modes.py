@@ -2,6 +2,8 @@
 
 Pure state machine: it knows the time it is given, the measured pose when STAND starts and whether a policy is
 ready, and it says yes or no (with the reason) to each request. Numbers match jumper_msgs/ControllerStatus.
+A robot that was moved (a simulator reset) restarts STAND with its start pose still unknown (restart_stand); the
+stand-up begins when the first pose measured after the move is given (start_pending_stand).
 """
 
 from __future__ import annotations
@@ -80,16 +82,14 @@ class ModeMachine:
             hint = " (stand first)" if target == Mode.POLICY else ""
             return Transition(False, f"{current.label} -> {target.label} is not allowed{hint}")
         if target == Mode.STAND:
-            if measured_pos is None:
-                return Transition(False, "stand needs current joint states (none fresh)")
-            pos = np.asarray(measured_pos, dtype=np.float64)
-            if pos.shape != self.default_joint_pos.shape or not np.all(np.isfinite(pos)):
-                return Transition(False, f"stand needs a finite measured pose of shape {self.default_joint_pos.shape}")
-            self._stand_from = pos.copy()
-            self._stand_start_s = now_s
+            refused = self._stand_from_pose(measured_pos, now_s)
+            if refused:
+                return refused
         if target == Mode.POLICY:
             if policy_problems:
                 return Transition(False, "policy refused: " + "; ".join(policy_problems))
+            if self.stand_pending:
+                return Transition(False, "stand-up not started (waiting for the first joint state after the reset)")
             left = self.stand_remaining_s(now_s)
             if left > 0.0:
                 return Transition(False, f"stand-up not finished ({left:.2f} s left)")
@@ -97,6 +97,45 @@ class ModeMachine:
             self.damping_reason = "requested"
         self._enter(target, now_s)
         return Transition(True, f"{current.label} -> {target.label}")
+
+    def _stand_from_pose(self, measured_pos: np.ndarray | None, now_s: float) -> Transition | None:
+        """Anchor the stand-up at measured_pos from now_s; a refusal if the pose is missing or unusable."""
+        if measured_pos is None:
+            return Transition(False, "stand needs current joint states (none fresh)")
+        pos = np.asarray(measured_pos, dtype=np.float64)
+        if pos.shape != self.default_joint_pos.shape or not np.all(np.isfinite(pos)):
+            return Transition(False, f"stand needs a finite measured pose of shape {self.default_joint_pos.shape}")
+        self._stand_from = pos.copy()
+        self._stand_start_s = now_s
+        return None
+
+    def restart_stand(self, now_s: float) -> Transition:
+        """STAND again, from STAND or POLICY, with no start pose yet: the robot was moved (a simulator reset).
+
+        The pose measured before the move is not where the robot is now, so nothing of the old stand-up is kept:
+        stand_target is undefined and POLICY refused until start_pending_stand gives the first pose measured after
+        the move, and the stand-up's stand_duration_s counts from then.
+        """
+        if self.mode not in (Mode.STAND, Mode.POLICY):
+            return Transition(False, f"restart_stand leaves stand or policy only; mode is {self.mode.label}")
+        previous = self.mode
+        self._stand_from = None
+        self._enter(Mode.STAND, now_s)
+        return Transition(True, f"{previous.label} -> stand (from the first joint state after the reset)")
+
+    def start_pending_stand(self, measured_pos: np.ndarray, now_s: float) -> Transition:
+        """Begin the stand-up restart_stand left waiting, from measured_pos (measured after the move) at now_s."""
+        if not self.stand_pending:
+            return Transition(False, "no stand-up is waiting for its start pose")
+        refused = self._stand_from_pose(measured_pos, now_s)
+        if refused:
+            return refused
+        return Transition(True, "stand-up starts from the first joint state after the reset")
+
+    @property
+    def stand_pending(self) -> bool:
+        """In STAND, waiting for its start pose (see restart_stand)."""
+        return self.mode == Mode.STAND and self._stand_from is None
 
     def trip(self, reason: str, now_s: float) -> Transition:
         """A safety trip: DAMPING from any mode, latched. A trip while damping keeps the first reason."""
@@ -118,11 +157,13 @@ class ModeMachine:
     def stand_remaining_s(self, now_s: float) -> float:
         if self.mode != Mode.STAND:
             return float("inf")
+        if self._stand_from is None:
+            return self.stand_duration_s  # not started: all of it is still ahead
         return max(0.0, self.stand_duration_s - (now_s - self._stand_start_s))
 
     def stand_target(self, now_s: float) -> np.ndarray:
         """Linear interpolation from the pose measured on entering STAND to the default pose (then held)."""
         if self.mode != Mode.STAND or self._stand_from is None:
-            raise RuntimeError("stand_target outside STAND")
+            raise RuntimeError("stand_target outside STAND or before its start pose")
         alpha = min(1.0, max(0.0, (now_s - self._stand_start_s) / self.stand_duration_s))
         return (1.0 - alpha) * self._stand_from + alpha * self.default_joint_pos

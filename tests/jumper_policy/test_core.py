@@ -253,6 +253,92 @@ def test_new_episode_goes_back_through_stand(setup):
     assert core.modes.mode == Mode.STAND
 
 
+FALLEN_Q = np.array([0.4, 2.2, -2.7] * 4)  # legs folded, as after a fall onto the back
+HOME_Q = np.array([0.0, 0.9, -1.8] * 4) + 0.02 * np.cos(np.arange(12))  # the reset pose, with a little joint noise
+
+
+def _stand_targets_from(core, robot, t, pose):
+    """The STAND command of the tick at t starts at `pose`, and one period later is 20 % of the way to default."""
+    default = np.asarray(core.config.robot.default_joint_pos)
+    first, second = run(core, robot, t, 2)
+    assert first.mode == Mode.STAND and np.allclose(first.command.kp, core.config.stand_kp)
+    assert np.allclose(first.command.position, pose, atol=1e-9), "STAND did not start at the post-reset pose"
+    assert np.allclose(second.command.position, 0.8 * pose + 0.2 * default, atol=1e-9)
+
+
+@pytest.mark.parametrize("order", ["episode-joints-tick", "episode-tick-joints-tick", "joints-episode-tick-joints"])
+def test_rearm_after_a_fall_stands_from_the_post_reset_pose(setup, order):
+    """Fallen -> DAMPING -> new episode (robot back in its home pose): STAND starts at the home pose, whatever the
+    order in which the EpisodeStatus, the first post-reset JointState and the next tick arrive."""
+    core, robot = setup
+    core.config = dataclasses.replace(core.config, rearm_on_new_episode=True)
+    core.on_episode(0, 0.0)
+    run(core, robot, 0.0, 12)
+    robot.q, robot.quat_xyzw = FALLEN_Q, (1.0, 0.0, 0.0, 0.0)  # on its back
+    assert run(core, robot, 0.24, 1)[0].mode == Mode.DAMPING
+    robot.q, robot.quat_xyzw = HOME_Q, (0.0, 0.0, 0.0, 1.0)  # the simulator reset the robot
+    t = 0.26
+    if order.startswith("joints"):  # a post-reset JointState before the EpisodeStatus: not known to be post-reset
+        robot.publish(0.25)
+    assert core.on_episode(1, 0.255) == "damping -> passive (reset)"
+    if "tick-joints" in order:
+        r = core.tick(t)  # nothing heard since the reset: nothing is sent (the simulator holds its start pose)
+        assert r.command is None and r.mode == Mode.PASSIVE
+        t += PERIOD
+    _stand_targets_from(core, robot, t, HOME_Q)
+
+
+@pytest.mark.parametrize("from_mode", [Mode.STAND, Mode.POLICY], ids=lambda m: m.label)
+@pytest.mark.parametrize("tick_before_joints", [False, True])
+def test_new_episode_restarts_stand_from_the_post_reset_pose(setup, from_mode, tick_before_joints):
+    core, robot = setup
+    core.on_episode(0, 0.0)
+    run(core, robot, 0.0, 12 if from_mode == Mode.POLICY else 2)
+    assert core.modes.mode == from_mode
+    pre_reset_q = robot.q.copy()
+    said = core.on_episode(1, 0.25)
+    assert said is not None and "stand" in said and core.modes.stand_pending, "the new episode did not restart STAND"
+    robot.q = HOME_Q
+    t = 0.26
+    if tick_before_joints:
+        r = core.tick(t)
+        assert r.command is None and r.mode == Mode.STAND, "sent a command computed from pre-reset data"
+        assert not core.request_mode("policy", t).ok  # the stand-up has not started
+        t += PERIOD
+    _stand_targets_from(core, robot, t, HOME_Q)
+    later = run(core, robot, t + 2 * PERIOD, 10)  # the whole stand-up (0.1 s from t), then POLICY by autostart
+    first_policy = next(k for k, r in enumerate(later) if r.mode == Mode.POLICY)
+    assert (2 + first_policy) * PERIOD >= core.config.stand_duration_s - 1e-9  # timed from the post-reset pose
+    assert not any(np.allclose(r.command.position, pre_reset_q) for r in later)
+
+
+def test_no_joint_state_after_a_new_episode_trips_to_damping(setup):
+    core, robot = setup
+    core.on_episode(0, 0.0)
+    run(core, robot, 0.0, 12)
+    pre_reset_q = robot.q.copy()
+    core.on_episode(1, 0.25)
+    silent = [core.tick(0.26 + k * PERIOD) for k in range(3)]  # up to 3 periods (the joint staleness limit)
+    assert all(r.command is None and r.mode == Mode.STAND for r in silent)
+    r = core.tick(0.32)
+    assert r.mode == Mode.DAMPING and r.trip.check == "stale" and "since the new episode" in r.trip.reason
+    assert r.command.kp.max() == 0.0 and not np.allclose(r.command.position, pre_reset_q)
+
+
+def test_new_episode_without_rearm_keeps_damping(setup):
+    core, robot = setup
+    core.on_episode(0, 0.0)
+    run(core, robot, 0.0, 12)
+    robot.q = FALLEN_Q
+    core.request_mode("damping", 0.25)
+    run(core, robot, 0.25, 1)
+    assert core.on_episode(1, 0.26) is None
+    r = core.tick(0.27)  # still latched: damping goes on, without the pre-reset pose in it
+    assert r.mode == Mode.DAMPING and r.command.kp.max() == 0.0 and not np.allclose(r.command.position, FALLEN_Q)
+    robot.q = HOME_Q
+    assert np.allclose(run(core, robot, 0.28, 1)[0].command.position, HOME_Q)
+
+
 def test_cmd_vel_clipped_and_goal_frame(setup):
     core, _ = setup
     core.on_cmd_vel(5.0, -5.0, 0.1)

@@ -86,3 +86,23 @@ def test_parse_names():
     assert Mode.parse(" Policy ") == Mode.POLICY
     with pytest.raises(ValueError, match="allowed"):
         Mode.parse("walk")
+
+
+@pytest.mark.parametrize("start", [Mode.STAND, Mode.POLICY])
+def test_restart_stand_waits_for_its_start_pose(start):
+    m = machine_in(start)
+    assert m.restart_stand(5.0).ok and m.mode == Mode.STAND and m.stand_pending
+    with pytest.raises(RuntimeError):
+        m.stand_target(5.0)  # nothing of the old stand-up is kept
+    refused = m.request(Mode.POLICY, 9.0)
+    assert not refused.ok and "not started" in refused.message
+    assert not m.start_pending_stand(np.zeros(11), 6.0).ok and m.stand_pending
+    assert m.start_pending_stand(DEFAULT, 6.0).ok and not m.stand_pending
+    assert np.allclose(m.stand_target(6.0), DEFAULT) and m.stand_remaining_s(6.5) == pytest.approx(0.5)
+    assert not m.start_pending_stand(LYING, 6.5).ok  # started once: not re-anchored
+
+
+@pytest.mark.parametrize("start", [Mode.PASSIVE, Mode.DAMPING])
+def test_restart_stand_only_from_stand_or_policy(start):
+    m = machine_in(start)
+    assert not m.restart_stand(1.0).ok and m.mode == start
