@@ -1,11 +1,11 @@
 """Controller benchmark: tick time (observation + inference + publish), sensor-stamp -> command latency across
 processes and command period jitter. Prints a table and appends it to bench/RESULTS.md.
 
-Policy: the shipped one (models/policies/stage3, else the highest stage) when it exists; otherwise a stand-in of the
-trained size (normaliser + 512-256-128 ELU MLP, random weights, stage-3 contract with both heightmaps) so the timing
-is that of a real-sized network. The table says which one ran.
+Policy: --policy, else the shipped stage-3 policy (the controller's default), else a stand-in of stage-3 size
+(normaliser + config/train/stage3.yaml's actor MLP, random weights, its observation terms with both heightmaps) so
+the timing is that of the largest policy the controller runs. The table says which one ran.
 
-Run: scripts/with_ros.sh python bench/bench_controller.py [--ticks 3000] [--seconds 5] [--no-write]
+Run: scripts/with_ros.sh python bench/bench_controller.py [--ticks 3000] [--seconds 5] [--policy P] [--no-write]
 """
 
 from __future__ import annotations
@@ -29,45 +29,51 @@ sys.path.insert(0, str(ROOT / "scripts"))
 TARGET_TICK_US = 100.0
 
 
+STAGE3_CONFIG = ROOT / "config" / "train" / "stage3.yaml"
+
+
 def standin_policy(path: pathlib.Path):
-    """A trained-size ONNX policy with random weights and a full stage-3 contract (timing only)."""
+    """A stage-3-sized ONNX policy with random weights (timing only): the observation terms, heightmap grids and
+    actor network of config/train/stage3.yaml, the controller's default policy once it is trained."""
     import onnx
+    import yaml
     from onnx import TensorProto, helper, numpy_helper
 
     from jumper_policy.config import RobotConfig
     from jumper_policy.contract import (
         CONTRACT_VERSION, GridSpec, ObservationTerm, PolicyContract, Provenance, SafetyEnvelope, write_to_onnx,
     )
+    from jumper_policy.observations import TERMS, TermContext
 
+    stage3 = yaml.safe_load(STAGE3_CONFIG.read_text())
+    env = stage3["env"]
+    body, foot = (GridSpec(g["rows"], g["cols"], g["resolution_m"])
+                  for g in (env["height_grid_body"], env["height_grid_foot"]))
+    context = TermContext(n_joints=12, grid_body=body, grid_foot=foot)
+    terms = tuple(ObservationTerm(t["name"], TERMS[t["name"]].size(context), scale=t.get("scale", 1.0),
+                                  clip=t.get("clip", math.inf)) for t in env["observation"])
     robot = RobotConfig()
-    body, foot = GridSpec(17, 11, 0.1), GridSpec(5, 5, 0.05)
-    terms = (
-        ObservationTerm("base_ang_vel", 3, scale=0.25), ObservationTerm("projected_gravity", 3),
-        ObservationTerm("goal_command", 3), ObservationTerm("joint_pos_rel", 12),
-        ObservationTerm("joint_vel", 12, scale=0.05), ObservationTerm("last_action", 12),
-        ObservationTerm("base_lin_vel", 3, scale=2.0),
-        ObservationTerm("height_body", body.n_points, clip=1.0), ObservationTerm("height_foot", foot.n_points, clip=1.0),
-    )
     contract = PolicyContract(
         version=CONTRACT_VERSION, stage=3, command_type="goal", stance_leg="FL", observation_terms=terms,
-        joint_names=robot.joint_names, default_joint_pos=robot.default_joint_pos, action_scale=(0.25,) * 12,
+        joint_names=robot.joint_names, default_joint_pos=robot.default_joint_pos, action_scale=(0.3,) * 12,
         action_offset=robot.default_joint_pos, action_clip=100.0, kp=(35.0,) * 12, kd=(0.5,) * 12,
         control_period_s=0.02, height_grid_body=body, height_grid_foot=foot,
         envelope=SafetyEnvelope(math.radians(80), -math.pi, math.pi, -1.0, 2.0),  # wide: random weights flail
         provenance=Provenance("benchmark-stand-in", 0, 0, "n/a"),
     )
     rng = np.random.default_rng(0)
-    dims = [contract.obs_dim, 512, 256, 128, 12]
+    dims = [contract.obs_dim, *stage3["network"]["actor_hidden"], 12]
+    n_layers = len(dims) - 1
     init = [numpy_helper.from_array(np.zeros(dims[0], np.float32), "mean"),
             numpy_helper.from_array(np.ones(dims[0], np.float32), "std")]
     nodes = [helper.make_node("Sub", ["obs", "mean"], ["c"]), helper.make_node("Div", ["c", "std"], ["h0"])]
-    for i in range(4):
+    for i in range(n_layers):
         w = (rng.normal(size=(dims[i], dims[i + 1])) / math.sqrt(dims[i])).astype(np.float32)
         init += [numpy_helper.from_array(w, f"W{i}"), numpy_helper.from_array(np.zeros(dims[i + 1], np.float32), f"b{i}")]
         nodes += [helper.make_node("MatMul", [f"h{i}", f"W{i}"], [f"m{i}"])]
-        out = "actions" if i == 3 else f"a{i}"
+        out = "actions" if i == n_layers - 1 else f"a{i}"
         nodes += [helper.make_node("Add", [f"m{i}", f"b{i}"], [out])]
-        if i < 3:
+        if i < n_layers - 1:
             nodes += [helper.make_node("Elu", [out], [f"h{i + 1}"])]
     graph = helper.make_graph(
         nodes, "standin", [helper.make_tensor_value_info("obs", TensorProto.FLOAT, ["batch", dims[0]])],
@@ -80,15 +86,20 @@ def standin_policy(path: pathlib.Path):
     return contract
 
 
-def pick_policy(tmp: pathlib.Path):
+def pick_policy(tmp: pathlib.Path, explicit: str | None = None):
+    """--policy, else the shipped stage-3 policy, else a stage-3-sized stand-in: the tick is timed at the size
+    the controller runs by default (a shipped stage-0 policy reads 45 numbers, stage 3 313)."""
     from jumper_policy.contract import read_from_onnx
-    from jumper_policy.core import find_default_policy
 
-    shipped = find_default_policy([ROOT / "models" / "policies"])
-    if shipped is not None:
+    if explicit:
+        path = pathlib.Path(explicit)
+        return path, read_from_onnx(path), f"{path}"
+    shipped = ROOT / "models" / "policies" / "stage3" / "policy.onnx"
+    if shipped.exists():
         return shipped, read_from_onnx(shipped), f"shipped {shipped.relative_to(ROOT)}"
     path = tmp / "standin.onnx"
-    return path, standin_policy(path), "stand-in of trained size (random weights; no shipped policy yet)"
+    return path, standin_policy(path), ("stage-3-sized stand-in (random weights, config/train/stage3.yaml's "
+                                        "observation and network; no stage-3 policy shipped yet)")
 
 
 class SensorFeed:
@@ -311,12 +322,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=3000)
     parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--policy", help="policy ONNX to time (default: shipped stage 3, else a stage-3-sized stand-in)")
     parser.add_argument("--no-write", action="store_true", help="print only, do not append to bench/RESULTS.md")
     args = parser.parse_args()
     load_at_start = os.getloadavg()[0]
 
     with tempfile.TemporaryDirectory() as tmp:
-        path, contract, which = pick_policy(pathlib.Path(tmp))
+        path, contract, which = pick_policy(pathlib.Path(tmp), args.policy)
         rows = bench_tick(path, args.ticks)
         rows += bench_cross_process(path, contract, args.seconds)
         rows += bench_cross_process(path, contract, args.seconds, priority=50)

@@ -50,12 +50,12 @@ env:
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
     - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
-    # Monopedal rule: any foot but FL ends the episode, after a 100-step (2 s) grace period. Episodes start
-    # standing on four feet; the paper's guide window (n0 = 2 patches of 25 steps = 1 s) "covers the stand-up
-    # phase" and ends in the two-front-feet handstand, so the learner needs time of its own to shift onto FL and
-    # lift FR: 1 s more (non_stance_contact_count penalises the extra feet meanwhile). Once the guide is scheduled
-    # out, the same 2 s cover the learner's own stand-up.
-    - {name: non_stance_foot_contact, params: {grace_steps: 100}}
+    # Monopedal rule: any foot but FL ends the episode, after a 150-step (3 s) grace period. Episodes start
+    # standing on four feet; the guide window (n0 = 4 patches of 25 steps = 2 s, see jumpstart) covers our stage-0
+    # prior's stand-up and ends in the two-front-feet handstand, so the learner needs time of its own to shift onto
+    # FL and lift FR: 1 s more (non_stance_contact_count penalises the extra feet meanwhile). Once the guide is
+    # scheduled out, the same 3 s cover the learner's own stand-up.
+    - {name: non_stance_foot_contact, params: {grace_steps: 150}}
 # bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
 # iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
@@ -66,7 +66,11 @@ ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_co
 network: {actor_hidden: [256, 128, 64], critic_hidden: [256, 128, 64], activation: elu, init_noise_std: 1.0}
 jumpstart:
   patch_len: 25          # env steps per patch (paper: 25) = steps per env per PPO iteration
-  n0_patches: 2          # paper: the guide owns the first 2 patches of every episode at first
+  # The paper's n0 = 2 patches (1 s) "covers the critical stand-up phase" of its prior. Ours needs 1.5 s to stand
+  # up (a first push to ~54 deg pitch sags back, the second reaches ~88 deg at 1.4 s: measured in the sim2sim loop),
+  # so a 1 s guide hands over mid-kick: a first 400-iteration run with n0 = 2 kept falling ~0.8 s after the
+  # hand-over (episode length 1.2 -> 1.9 s, 60 % bad_orientation). n0 = 4 (2 s) hands over a settled handstand.
+  n0_patches: 4
   # n_t = max(0, n0 - floor(it / m)). The paper's m = 300 iterations is at IsaacLab's 4096 envs. We keep the
   # env-steps between two schedule drops equal to the paper's: m = m_paper * N_paper / N (2400 iterations at
   # N = 512). Edit m_paper_iterations to drop faster on a short budget.

@@ -42,6 +42,17 @@ from .config import load_train_config
 METRICS = ("R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")
 CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
 MAX_EVAL_ENVS = 512
+# The two flat tasks of stage 1 differ by their command (paper Sec. V): T1 balancing holds still on the stance foot
+# (every command zero), T2 upward hopping tracks the stage's velocity commands, which one foot can only do by hopping
+# (every command drawn from the config's ranges). "flat" keeps the config's mix (commands.zero_fraction).
+TASK_ZERO_FRACTION = {"T1_balancing": 1.0, "T2_hopping": 0.0}
+
+
+def task_commands(commands: Any, terrain: str) -> Any:
+    """The stage's CommandConfig for one evaluated task: T1/T2 fix the share of zero commands (TASK_ZERO_FRACTION)."""
+    if terrain in TASK_ZERO_FRACTION and commands.type == "velocity":
+        return dataclasses.replace(commands, zero_fraction=TASK_ZERO_FRACTION[terrain])
+    return commands
 
 
 def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, episodes: int = 20,
@@ -59,7 +70,7 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         raise ValueError(f"--level must be in 0..9, got {level}")
     kinds = () if terrain == "flat" else (terrain,)
     env_cfg = dataclasses.replace(
-        cfg.env, n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
+        cfg.env, commands=task_commands(cfg.env.commands, terrain), n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
         terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
                                     stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
         curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),

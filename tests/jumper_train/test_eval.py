@@ -1,3 +1,4 @@
+import dataclasses
 import json
 
 import pytest
@@ -40,3 +41,21 @@ def test_stage0_success_is_the_handstand_held_over_the_last_5_s(repo_root, small
     records = env._finish_episodes(ids, ~time_out, np.zeros(3, bool), time_out, env._state(), {})
     assert [r["success"] for r in records] == [True, False, False]  # held / one step down / fell before the end
     assert records[0]["H_hold"] == 1.0 and records[1]["H_hold"] < 1.0
+
+
+def test_t1_evaluates_zero_commands_and_t2_moving_ones(repo_root, small_config):
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+    from jumper_train.eval import task_commands
+
+    cfg = small_config(repo_root, 1, n_envs=32).env
+    assert 0.0 < cfg.commands.zero_fraction < 1.0  # the training mix
+    speeds = {}
+    for task in ("T1_balancing", "T2_hopping", "flat"):
+        env = JumperEnv(dataclasses.replace(cfg, commands=task_commands(cfg.commands, task)), 1, seed=5)
+        env.reset()
+        speeds[task] = np.linalg.norm(env.command, axis=1)
+    assert np.all(speeds["T1_balancing"] == 0.0)
+    assert np.all(speeds["T2_hopping"] > 0.0)
+    assert np.any(speeds["flat"] == 0.0) and np.any(speeds["flat"] > 0.0)
