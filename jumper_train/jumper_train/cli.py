@@ -135,6 +135,15 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_sim2sim(args) -> int:
+    from .sim2sim import Sim2SimConfig, run_cli
+
+    config = Sim2SimConfig(episode_s=args.episode_s, jitter=args.jitter, physics_dt_s=args.physics_dt_s,
+                           terrain=args.terrain, level=args.level)
+    return run_cli(args.policy, args.latency_ms, args.episodes, args.seed, config, args.json,
+                   progress=not args.no_progress)
+
+
 def cmd_card(args) -> int:
     from .card import make_card
 
@@ -181,6 +190,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"), help="report directory")
     p.add_argument("--video", action="store_true", help="also write a 5 s GIF of one episode")
 
+    p = sub.add_parser("sim2sim", help="closed loop without ROS: the controller core drives sim_node's physics "
+                       "under command latency -> survival table",
+                       description="ControllerCore (STAND -> POLICY by autostart, supervisor) drives RobotSim\n"
+                       "(config/sim.yaml physics and sensor rates); each command arrives U[L(1-jitter), L(1+jitter)]\n"
+                       "late. Definitions: jumper_train/sim2sim.py.\n\n"
+                       "example: jumper-train sim2sim models/policies/stage0/policy.onnx --episodes 30 "
+                       "--latency-ms 0,3,6,10", formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("policy", help="policy.onnx")
+    p.add_argument("--episodes", type=int, default=30, help="episodes per latency (episode i: seed --seed + i)")
+    p.add_argument("--latency-ms", default="0,3,6,10", help="comma-separated sensor->command latencies (ms)")
+    p.add_argument("--jitter", type=float, default=0.5, help="per-command latency spread, a fraction of it")
+    p.add_argument("--physics-dt-s", type=float, default=None, help="physics step (default: config/sim.yaml's)")
+    p.add_argument("--terrain", default=None, help="plane or a jumper_sim terrain kind (default: config/sim.yaml's)")
+    p.add_argument("--level", type=int, default=None, help="terrain level (default: config/sim.yaml's)")
+    p.add_argument("--episode-s", type=float, default=12.0, help="sim seconds per episode, STAND included")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed")
+    p.add_argument("--json", help="also write rows and per-episode outcomes to this JSON file")
+    p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
+
     p = sub.add_parser("card", help="ship a run: policy.onnx + checkpoint + curves + model card (md + json)")
     p.add_argument("run", type=pathlib.Path, help="run directory (holds checkpoint.pt)")
     p.add_argument("--eval", nargs="*", type=pathlib.Path, help="jumper-train eval JSON reports to include")
@@ -190,7 +218,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=pathlib.Path, help="e.g. models/policies/stage0")
 
     args = parser.parse_args(argv)
-    handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card}
+    handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card,
+                "sim2sim": cmd_sim2sim}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as exc:

@@ -1,0 +1,461 @@
+"""`jumper-train sim2sim`: an exported policy in the deployment's closed loop, without ROS, under command latency.
+
+`jumper-train eval` runs a policy in the trainer's env (4 ms physics, the observation built from the physics state,
+actions applied at once). The deployment differs: the controller node's core (jumper_policy.core.ControllerCore:
+PASSIVE -> STAND -> POLICY by autostart, supervisor, envelope, staleness checks) drives sim_node's physics
+(jumper_sim.physics.RobotSim, config/sim.yaml: 2 ms steps) from sensor messages, and each JointCommand arrives a few
+ms after the sensors it was computed from. This harness runs exactly those two cores, configured from
+config/controller.yaml (autostart forced on, the given policy) and config/sim.yaml (`sim_node: ros__parameters:`,
+the sensor rates and command timeout included), with the latency emulated, so that a policy can be judged before the
+ROS loop or a robot. It never imports rclpy.
+
+Event model, at sim time t = k dt before physics step k (dt: sim.physics.timestep_s):
+  1. sensors: sim_node publishes after its k-th step when k % every_n == 0 (every_n from the *_rate_hz, rounded to
+     whole steps): joint states and IMU (500 Hz), odometry and the body/foot heightmaps (50 Hz, heightmaps only when
+     the policy observes a grid: the core ignores the others). They reach the core at once, received at t.
+  2. ticks: the controller ticks at phase + n period (period: the policy's contract, phase ~ U[0, period) per
+     episode); a tick at tau in [t, t + dt) sees the sensors of step 1. Its command is sent with a latency
+     L_n ~ U[L (1 - jitter), L (1 + jitter)] and arrives at max(tau + L_n, previous arrival): one ordered link, as a
+     reliable DDS reader delivers one writer's samples.
+  3. commands that have arrived by t are applied (sim_node applies a JointCommand between two physics steps), so a
+     command acts from the first step starting at or after its arrival; a command older than command_timeout_s
+     switches the sim to damping, as in sim_node.
+  4. one physics step; the episode status is checked every STATUS_CHECK_STEPS steps, as sim_node does.
+
+Outcome of an episode (episode_s of sim time): it fails at a sim termination (fall, forbidden contact, out of
+bounds), at a supervisor trip (DAMPING), or when POLICY is never entered; time_in_policy_s is then the time from
+entering POLICY to the failure. Success: stage 0 uses eval.py's stage-0 definition (H_hold = 1 and the full
+episode run): the handstand is held at every control tick of the episode's last metrics.hold_window_s (5 s): both
+rear feet off the ground (no contact in any physics step since the previous tick, as the trainer's foot contact is
+any substep of a control step) and the body x axis >= metrics.hold_min_pitch_deg (45) below the horizon; goal
+policies on a terrain with a goal: the goal region reached; others: survived. Episode i of a sweep uses seed
+seed + i at every latency (phase, latency draws and the sim's reset), so the rows compare the same episodes.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+import statistics
+from typing import Any, Callable, Sequence
+
+import numpy as np
+import yaml
+
+from jumper_policy.config import load_config
+from jumper_policy.core import HEIGHTMAP_REGION_IDS, ControllerCore, TickResult
+from jumper_policy.modes import Mode
+from jumper_sim import robot, rotations
+from jumper_sim.config import SimNodeConfig, from_mapping
+from jumper_sim.physics import CommandError, RobotSim, Termination
+
+REPO_ROOT = pathlib.Path(__file__).resolve().parents[2]
+CONTROLLER_YAML = REPO_ROOT / "config" / "controller.yaml"
+SIM_YAML = REPO_ROOT / "config" / "sim.yaml"
+STATUS_CHECK_STEPS = 10  # sim_node (node.py) evaluates the episode status every 10 physics steps
+REAR_FEET = tuple(robot.leg_index(leg) for leg in ("RR", "RL"))
+FAILURES = (Termination.FALL, Termination.FORBIDDEN_CONTACT, Termination.OUT_OF_BOUNDS)
+CONTROLLER_DAMPING = "CONTROLLER_DAMPING"  # outcome.termination when the supervisor tripped
+NO_POLICY = "NO_POLICY"  # outcome.termination when autostart never reached POLICY
+_EPS = 1e-9  # s: tolerance of the event times (multiples of dt in floating point)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sim2SimConfig:
+    """episode_s: sim time per episode (STAND included); jitter: latency spread, a fraction of the latency.
+    physics_dt_s / terrain / level: None takes config/sim.yaml's."""
+
+    episode_s: float = 12.0
+    jitter: float = 0.5
+    physics_dt_s: float | None = None
+    terrain: str | None = None
+    level: int | None = None
+    controller_config_path: pathlib.Path = CONTROLLER_YAML
+    sim_config_path: pathlib.Path = SIM_YAML
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.episode_s) and self.episode_s > 0.0):
+            raise ValueError(f"episode length must be > 0 s, got {self.episode_s}")
+        if not 0.0 <= self.jitter <= 1.0:
+            raise ValueError(f"--jitter must be in [0, 1], got {self.jitter}")
+        if self.physics_dt_s is not None and not 0.0 < self.physics_dt_s <= 0.02:
+            raise ValueError(f"--physics-dt-s must be in (0, 0.02], got {self.physics_dt_s}")
+        if self.level is not None and self.level < 0:
+            raise ValueError(f"--level must be >= 0, got {self.level}")
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeOutcome:
+    """One episode. Times are sim seconds since the episode's reset."""
+
+    seed: int
+    latency_s: float
+    phase_s: float  # first controller tick
+    modes: tuple[str, ...]  # the controller's modes in the order entered, e.g. (PASSIVE, STAND, POLICY)
+    policy_start_s: float | None  # when POLICY was entered (None: never)
+    survived: bool
+    termination: str  # "" when survived, else a jumper_sim Termination name, CONTROLLER_DAMPING or NO_POLICY
+    reason: str
+    end_s: float
+    time_in_policy_s: float | None  # end_s - policy_start_s
+    success: bool
+    commands_sent: int
+    commands_applied: int
+    mean_latency_s: float  # drawn latencies (before the ordering and the step quantisation)
+    final_pitch_deg: float  # body x axis below the horizon (90: nose straight down, the handstand)
+    hold_ticks: int | None  # stage 0: ticks in the last hold window ...
+    hold_ok_ticks: int | None  # ... and those with the handstand held
+    handstand_held: bool | None  # stage 0: hold_ok_ticks == hold_ticks > 0 (and survived)
+
+
+@dataclasses.dataclass(frozen=True)
+class LatencyRow:
+    latency_ms: float
+    episodes: int
+    survived_pct: float
+    success_pct: float
+    median_fall_s: float | None  # median time_in_policy_s over the failed episodes that entered POLICY
+    failures: dict[str, int]  # termination -> episodes
+
+
+def parse_latency_ms(text: str) -> tuple[float, ...]:
+    """'0,3,6' -> (0.0, 3.0, 6.0) ms; ValueError naming the bad item."""
+    items = [item.strip() for item in str(text).split(",")]
+    if not text or any(not item for item in items):
+        raise ValueError(f"--latency-ms: expected comma-separated milliseconds such as 0,3,6, got {text!r}")
+    values = []
+    for item in items:
+        try:
+            value = float(item)
+        except ValueError:
+            raise ValueError(f"--latency-ms: {item!r} is not a number (in {text!r})") from None
+        if not (math.isfinite(value) and 0.0 <= value <= 1000.0):
+            raise ValueError(f"--latency-ms: {item!r} must be in [0, 1000] ms")
+        values.append(value)
+    return tuple(values)
+
+
+def load_sim_node_config(path: pathlib.Path, physics_dt_s: float | None = None, terrain: str | None = None,
+                         level: int | None = None) -> SimNodeConfig:
+    """sim_node's parameters from its ROS parameter file (what `--params-file config/sim.yaml` gives the node).
+
+    A physics step longer than a sensor period publishes that sensor every step (sim_node refuses such rates)."""
+    path = pathlib.Path(path)
+    try:
+        params = yaml.safe_load(path.read_text())["sim_node"]["ros__parameters"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+        raise ValueError(f"cannot read sim_node parameters from {path}: {type(exc).__name__}: {exc}") from None
+    cfg = from_mapping(SimNodeConfig, params)
+    if physics_dt_s is not None:
+        physics = dataclasses.replace(cfg.sim.physics, timestep_s=physics_dt_s)
+        rate = 1.0 / physics_dt_s
+        rates = {f"{name}_rate_hz": min(getattr(cfg, f"{name}_rate_hz"), rate)
+                 for name in ("joint_state", "imu", "heightmap", "odom", "clock", "episode_status")}
+        cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, physics=physics), **rates)
+    if terrain is not None:
+        cfg = dataclasses.replace(cfg, terrain=terrain, level=0 if level is None else level)
+    elif level is not None:
+        cfg = dataclasses.replace(cfg, level=level)
+    return cfg
+
+
+def body_pitch_deg(quat_wxyz: np.ndarray) -> float:
+    """Angle of the body x axis below the horizon (deg): 0 standing, 90 nose straight down."""
+    x_z = float(rotations.quat_rotate(np.asarray(quat_wxyz, dtype=np.float64), np.array([1.0, 0.0, 0.0]))[2])
+    return math.degrees(math.asin(max(-1.0, min(1.0, -x_z))))
+
+
+def handstand_sample(quat_wxyz: np.ndarray, foot_touched: np.ndarray, min_pitch_deg: float) -> bool:
+    """eval.py's stage-0 per-step test: both rear feet off the ground and the body x >= min_pitch_deg down."""
+    return body_pitch_deg(quat_wxyz) >= min_pitch_deg and not bool(np.any(foot_touched[list(REAR_FEET)]))
+
+
+class _CommandLink:
+    """Commands in flight: sent at tau with a drawn latency, delivered in order."""
+
+    def __init__(self, latency_s: float, jitter: float, rng: np.random.Generator) -> None:
+        self.low, self.high = latency_s * (1.0 - jitter), latency_s * (1.0 + jitter)
+        self.rng = rng
+        self.queue: list[tuple[float, Any]] = []
+        self.last_arrival = -math.inf
+        self.drawn: list[float] = []
+
+    def send(self, tau_s: float, command: Any) -> None:
+        latency = float(self.rng.uniform(self.low, self.high)) if self.high > 0.0 else 0.0
+        self.drawn.append(latency)
+        self.last_arrival = max(tau_s + latency, self.last_arrival)
+        self.queue.append((self.last_arrival, command))
+
+    def arrived(self, t_s: float) -> list[Any]:
+        n = 0
+        while n < len(self.queue) and self.queue[n][0] <= t_s + _EPS:
+            n += 1
+        out, self.queue = [c for _, c in self.queue[:n]], self.queue[n:]
+        return out
+
+
+class Sim2Sim:
+    """The two cores of the deployment for one policy; run_episode() as often as wanted (the sim is reused)."""
+
+    def __init__(self, policy_path: str | pathlib.Path, config: Sim2SimConfig = Sim2SimConfig()) -> None:
+        from jumper_sim import heightmap, terrain
+
+        self.config = config
+        self.policy_path = pathlib.Path(policy_path)
+        if not self.policy_path.is_file():
+            raise FileNotFoundError(f"policy {self.policy_path} not found")
+        controller = load_config(config.controller_config_path)
+        self.controller_config = dataclasses.replace(controller, autostart=True, policy_path=str(self.policy_path))
+        probe = self.new_core()
+        if probe.policy_problems:
+            raise ValueError("policy refused by the controller: " + " | ".join(probe.policy_problems))
+        self.contract = probe.contract
+        self.needed = tuple(probe.needed)
+        self._observes_heightmaps = bool({"height_body", "height_foot"} & set(self.needed))
+        self.node_config = load_sim_node_config(config.sim_config_path, config.physics_dt_s, config.terrain,
+                                                config.level)
+        node = self.node_config
+        self.heightmap_config = heightmap.load_heightmap_config(node.heightmap_config_path or None)
+        terrain_config = terrain.load_terrain_config(node.terrain_config_path or None)
+        self.sim = RobotSim(node.sim, terrain_config, kind=node.terrain, level=node.level, seed=node.seed)
+        self.dt_s = self.sim.timestep_s
+        self.every = {name: node.every_n_steps(getattr(node, f"{name}_rate_hz"))
+                      for name in ("joint_state", "imu", "heightmap", "odom")}
+        self.metrics = None
+        if self.contract.stage == 0:
+            from .config import load_train_config
+            from .eval import CONFIG_DIR
+
+            self.metrics = load_train_config(CONFIG_DIR / "stage0.yaml").env.metrics
+
+    def new_core(self) -> ControllerCore:
+        """A fresh controller, as `ros2 run jumper_policy controller` starts one."""
+        return ControllerCore(self.controller_config, self.policy_path)
+
+    # ------------------------------------------------------------------------------------------------- sensors
+    def _publish_sensors(self, core: ControllerCore, k: int, t: float) -> None:
+        """What sim_node publishes after its k-th physics step, delivered to the core as the node does."""
+        sim = self.sim
+        if k % self.every["joint_state"] == 0 or k % self.every["imu"] == 0:
+            reading = sim.sensors()
+            if k % self.every["joint_state"] == 0:
+                core.on_joint_state(robot.JOINT_NAMES, reading.joint_pos, reading.joint_vel, t)
+            if k % self.every["imu"] == 0:
+                w, x, y, z = reading.imu_quat_wxyz
+                core.on_imu((x, y, z, w), reading.imu_gyro_b, t)
+        if k % self.every["odom"] == 0:
+            base = sim.base_state()
+            w, x, y, z = base["quat_wxyz"]
+            core.on_odom(base["pos_w"], (x, y, z, w), base["lin_vel_b"], t)
+        if k % self.every["heightmap"] == 0 and self._observes_heightmaps:
+            self._publish_heightmaps(core, t)
+
+    def _publish_heightmaps(self, core: ControllerCore, t: float) -> None:
+        specs = self.heightmap_config
+        body, foot = self.sim.heightmaps(specs.body, specs.foot)
+        base = self.sim.base_state()
+        yaw = float(rotations.heading_yaw(base["quat_wxyz"]))
+        stance = robot.leg_index(self.node_config.sim.termination.stance_leg)
+        dx, dy = self.sim.sim.foot_pos_w[0, stance, :2] - base["pos_w"][:2]
+        # the foot grid's centre in the yaw-aligned base frame, R(-yaw) (foot - base), as sim_node's message origin
+        foot_centre = (math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy)
+        for region, spec, values, centre in (("height_body", specs.body, body, (0.0, 0.0)),
+                                             ("height_foot", specs.foot, foot, foot_centre)):
+            origin = (centre[0] + spec.offset_x_m, centre[1] + spec.offset_y_m)
+            core.on_heightmap(region, spec.rows, spec.cols, spec.resolution_m, origin,
+                              np.asarray(values, dtype=np.float32), t, region_id=HEIGHTMAP_REGION_IDS[region])
+
+    def _apply(self, command) -> bool:
+        try:
+            self.sim.apply_command(self.controller_config.robot.joint_names, command.position, command.velocity,
+                                   command.kp, command.kd, command.effort)
+        except CommandError:
+            return False  # sim_node keeps the previous command (RobotSim counts the rejection)
+        return True
+
+    # ------------------------------------------------------------------------------------------------- episode
+    def run_episode(self, seed: int, latency_s: float) -> EpisodeOutcome:
+        cfg, node, sim, dt = self.config, self.node_config, self.sim, self.dt_s
+        rng = np.random.default_rng(seed)
+        sim.reset(node.terrain, node.level, seed)
+        core = self.new_core()
+        if self.contract.command_type == "goal" and sim.terrain is not None:
+            core.on_goal(*(float(v) for v in sim.terrain.goal.centre_xy_m))  # what a user sends on /goal_pose
+        period = core.control_period_s
+        phase = float(rng.uniform(0.0, period))
+        link = _CommandLink(latency_s, cfg.jitter, rng)
+        tracker = _EpisodeTracker(self.metrics, cfg.episode_s, core.modes.mode)
+        n_steps = int(round(cfg.episode_s / dt))
+        n_ticks, last_command_s, damping, applied = 0, None, False, 0
+        foot_touched = np.zeros(len(robot.LEG_NAMES), dtype=bool)
+        state, end_s = sim.status(), n_steps * dt
+        for k in range(n_steps):
+            t = k * dt
+            if k > 0:
+                self._publish_sensors(core, k, t)
+            while (tau := phase + n_ticks * period) < t + dt - _EPS and not tracker.stopped:
+                result = core.tick(tau)
+                tracker.on_tick(tau, result, sim.sim.base_quat_wxyz[0], foot_touched)
+                foot_touched[:] = False
+                if result.command is not None:
+                    link.send(tau, result.command)
+                n_ticks += 1
+            if tracker.stopped:
+                end_s = tracker.stop_s
+                break
+            for command in link.arrived(t):
+                if self._apply(command):
+                    applied, last_command_s, damping = applied + 1, t, False
+            if not damping and last_command_s is not None and t - last_command_s > node.command_timeout_s:
+                sim.set_damping()
+                damping = True
+            sim.step()
+            foot_touched |= sim.sim.foot_contact[0]
+            if (k + 1) % STATUS_CHECK_STEPS == 0 or k + 1 == n_steps:
+                state = sim.status()
+                if state.done:
+                    end_s = (k + 1) * dt
+                    break
+        return tracker.outcome(seed, latency_s, phase, state, end_s, link, applied,
+                               body_pitch_deg(sim.sim.base_quat_wxyz[0]), self.contract.command_type)
+
+    def sweep(self, latencies_ms: Sequence[float], episodes: int, seed: int = 0,
+              progress: bool = True) -> list[tuple[LatencyRow, list[EpisodeOutcome]]]:
+        if episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {episodes}")
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(latencies_ms) * episodes, desc="sim2sim", dynamic_ncols=True)
+        out = []
+        try:
+            for latency_ms in latencies_ms:
+                outcomes = []
+                for i in range(episodes):
+                    outcomes.append(self.run_episode(seed + i, latency_ms * 1e-3))
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix({"latency_ms": f"{latency_ms:g}",
+                                         "up": f"{sum(o.survived for o in outcomes)}/{len(outcomes)}"}, refresh=False)
+                out.append((summarise(latency_ms, outcomes), outcomes))
+        finally:
+            if bar is not None:
+                bar.close()
+        return out
+
+
+class _EpisodeTracker:
+    """Modes, the POLICY entry, supervisor trips and the stage-0 hold samples of one episode, tick by tick."""
+
+    def __init__(self, metrics: Any, episode_s: float, initial_mode: Mode) -> None:
+        self.metrics = metrics
+        self.hold_from_s = None if metrics is None else episode_s - metrics.hold_window_s
+        self.modes: list[str] = [initial_mode.name]
+        self.policy_start_s: float | None = None
+        self.trip = ""
+        self.stopped = False
+        self.stop_s = math.nan
+        self.hold_ticks = self.hold_ok_ticks = 0
+
+    def on_tick(self, tau_s: float, result: TickResult, quat_wxyz: np.ndarray, foot_touched: np.ndarray) -> None:
+        mode = result.mode
+        if self.modes[-1] != mode.name:
+            self.modes.append(mode.name)
+        if mode == Mode.POLICY and self.policy_start_s is None:
+            self.policy_start_s = tau_s
+        if mode == Mode.DAMPING:  # a supervisor trip: the controller now only damps, the run is lost
+            self.trip = str(result.trip) if result.trip is not None else "controller in DAMPING"
+            self.stopped, self.stop_s = True, tau_s
+        if self.hold_from_s is not None and tau_s > self.hold_from_s + _EPS:
+            self.hold_ticks += 1
+            self.hold_ok_ticks += handstand_sample(quat_wxyz, foot_touched, self.metrics.hold_min_pitch_deg)
+
+    def outcome(self, seed: int, latency_s: float, phase_s: float, state, end_s: float, link: _CommandLink,
+                applied: int, final_pitch_deg: float, command_type: str) -> EpisodeOutcome:
+        if self.stopped:
+            termination, reason = CONTROLLER_DAMPING, self.trip
+        elif state.done and state.termination in FAILURES:
+            termination, reason = state.termination.name, state.reason
+        elif self.policy_start_s is None:
+            termination, reason = NO_POLICY, f"POLICY not entered in {end_s:.2f} s (modes {', '.join(self.modes)})"
+        else:
+            termination, reason = "", state.reason if state.done else ""
+        survived = termination == ""
+        held = None
+        if self.metrics is not None:
+            held = survived and self.hold_ticks > 0 and self.hold_ok_ticks == self.hold_ticks
+            success = held
+        elif command_type == "goal" and state.termination == Termination.GOAL_REACHED:
+            success = True
+        else:
+            success = survived and command_type != "goal"
+        return EpisodeOutcome(
+            seed=seed, latency_s=latency_s, phase_s=phase_s, modes=tuple(self.modes),
+            policy_start_s=self.policy_start_s, survived=survived, termination=termination, reason=reason,
+            end_s=end_s, time_in_policy_s=None if self.policy_start_s is None else end_s - self.policy_start_s,
+            success=bool(success), commands_sent=len(link.drawn), commands_applied=applied,
+            mean_latency_s=float(np.mean(link.drawn)) if link.drawn else 0.0, final_pitch_deg=final_pitch_deg,
+            hold_ticks=None if self.metrics is None else self.hold_ticks,
+            hold_ok_ticks=None if self.metrics is None else self.hold_ok_ticks, handstand_held=held)
+
+
+def summarise(latency_ms: float, outcomes: Sequence[EpisodeOutcome]) -> LatencyRow:
+    n = len(outcomes)
+    falls = [o.time_in_policy_s for o in outcomes if not o.survived and o.time_in_policy_s is not None]
+    failures: dict[str, int] = {}
+    for o in outcomes:
+        if not o.survived:
+            failures[o.termination] = failures.get(o.termination, 0) + 1
+    return LatencyRow(latency_ms=float(latency_ms), episodes=n,
+                      survived_pct=100.0 * sum(o.survived for o in outcomes) / n,
+                      success_pct=100.0 * sum(o.success for o in outcomes) / n,
+                      median_fall_s=statistics.median(falls) if falls else None,
+                      failures=dict(sorted(failures.items())))
+
+
+def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
+    cfg, node = harness.config, harness.node_config
+    success = "handstand held (eval.py stage 0)" if harness.contract.stage == 0 else "success"
+    head = (f"sim2sim of `{harness.policy_path}` (stage {harness.contract.stage}): ControllerCore -> RobotSim, "
+            f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
+            f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, seeds {seed}..; {success}\n\n"
+            "| latency ms | episodes | survived | success | median time to fall in POLICY (s) | failures |\n"
+            "|---|---|---|---|---|---|\n")
+    lines = []
+    for r in rows:
+        fall = "-" if r.median_fall_s is None else f"{r.median_fall_s:.2f}"
+        failures = ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "-"
+        lines.append(f"| {r.latency_ms:g} | {r.episodes} | {r.survived_pct:.0f}% | {r.success_pct:.0f}% | {fall} "
+                     f"| {failures} |")
+    return head + "\n".join(lines) + "\n"
+
+
+def write_json(path: str | pathlib.Path, harness: Sim2Sim, results, seed: int) -> pathlib.Path:
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cfg = harness.config
+    doc = {"policy": str(harness.policy_path), "stage": harness.contract.stage, "seed": seed,
+           "physics_dt_s": harness.dt_s, "terrain": harness.node_config.terrain, "level": harness.node_config.level,
+           "episode_s": cfg.episode_s, "jitter": cfg.jitter,
+           "rows": [dataclasses.asdict(row) for row, _ in results],
+           "episodes": [dataclasses.asdict(o) for _, outcomes in results for o in outcomes]}
+    path.write_text(json.dumps(doc, indent=1))
+    return path
+
+
+def run_cli(policy: str, latency_ms: str, episodes: int, seed: int, config: Sim2SimConfig, json_path: str | None,
+            progress: bool, echo: Callable[[str], None] = print) -> int:
+    """`jumper-train sim2sim`: ValueError / FileNotFoundError for bad inputs (the CLI prints one line, exit 2)."""
+    latencies = parse_latency_ms(latency_ms)
+    if episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes}")
+    if seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {seed}")
+    harness = Sim2Sim(policy, config)
+    results = harness.sweep(latencies, episodes, seed=seed, progress=progress)
+    echo(table(harness, [row for row, _ in results], seed))
+    if json_path:
+        echo(f"wrote {write_json(json_path, harness, results, seed)}")
+    return 0

@@ -1,0 +1,214 @@
+"""jumper_train.sim2sim: the shipped stage-0 policy through ControllerCore -> RobotSim, with emulated latency."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from jumper_policy.core import ControllerCore
+from jumper_sim import robot
+from jumper_train.sim2sim import (
+    EpisodeOutcome,
+    Sim2Sim,
+    Sim2SimConfig,
+    _CommandLink,
+    body_pitch_deg,
+    handstand_sample,
+    parse_latency_ms,
+    summarise,
+)
+
+POLICY = "models/policies/stage0/policy.onnx"
+
+
+@pytest.fixture(scope="module")
+def harness(request):
+    root = request.config.rootpath
+    return Sim2Sim(root / POLICY, Sim2SimConfig(episode_s=3.0))
+
+
+def _spy_commands(harness, monkeypatch):
+    """(episode time, position, kp, kd) of every command RobotSim receives."""
+    applied = []
+    original = harness.sim.apply_command
+
+    def apply_command(names, q, dq, kp, kd, tau_ff):
+        assert tuple(names) == robot.JOINT_NAMES
+        applied.append((harness.sim.episode_time_s, np.array(q), np.array(kp), np.array(kd)))
+        return original(names, q, dq, kp, kd, tau_ff)
+
+    monkeypatch.setattr(harness.sim, "apply_command", apply_command)
+    return applied
+
+
+def _spy_ticks(monkeypatch):
+    """(tick time, position) of every command the controller core computes."""
+    computed = []
+    original = ControllerCore.tick
+
+    def tick(self, now_s):
+        result = original(self, now_s)
+        if result.command is not None:
+            computed.append((now_s, result.command.position.copy()))
+        return result
+
+    monkeypatch.setattr(ControllerCore, "tick", tick)
+    return computed
+
+
+def test_shipped_policy_stands_then_runs_the_policy_which_drives_the_robot(harness, monkeypatch):
+    applied = _spy_commands(harness, monkeypatch)
+    out = harness.run_episode(seed=0, latency_s=0.0)
+    period = harness.contract.control_period_s
+
+    assert out.modes == ("PASSIVE", "STAND", "POLICY")
+    stand_s = harness.controller_config.stand_duration_s
+    assert stand_s <= out.policy_start_s <= stand_s + 2 * period
+    assert out.survived and out.termination == "" and out.end_s == pytest.approx(3.0)
+    assert out.time_in_policy_s == pytest.approx(3.0 - out.policy_start_s)
+    assert out.commands_sent == out.commands_applied == len(applied) == pytest.approx(3.0 / period, abs=1)
+
+    stand = [a for a in applied if a[0] <= out.policy_start_s]
+    policy = [a for a in applied if a[0] > out.policy_start_s + period]
+    # STAND: the controller's gains, ending at the default pose, which the robot then holds
+    assert np.all(stand[-1][2] == harness.controller_config.stand_kp)
+    np.testing.assert_allclose(stand[-1][1], harness.controller_config.robot.default_joint_pos, atol=1e-3)
+    # POLICY: the contract's gains and targets far from the STAND pose ...
+    assert all(np.all(a[2] == harness.contract.kp) and np.all(a[3] == harness.contract.kd) for a in policy)
+    default = np.asarray(harness.controller_config.robot.default_joint_pos)
+    assert np.mean([np.abs(a[1] - default).mean() for a in policy]) > 0.3
+    # ... which the physics follows: the body pitches nose-down into the handstand, the joints leave the stand pose
+    assert out.final_pitch_deg > 30.0
+    assert np.abs(harness.sim.sim.joint_pos[0] - default).mean() > 0.2
+    # stage 0 is judged on eval.py's window, the last 5 s: here it covers STAND, so no handstand is held
+    assert out.hold_ticks == out.commands_sent and out.hold_ok_ticks < out.hold_ticks
+    assert out.handstand_held is False and out.success is False
+
+
+@pytest.mark.parametrize("latency_ms,jitter", [(0.0, 0.0), (6.0, 0.0), (6.0, 0.5)])
+def test_each_command_acts_its_latency_after_the_tick_that_computed_it(harness, monkeypatch, latency_ms, jitter):
+    monkeypatch.setattr(harness, "config", Sim2SimConfig(episode_s=2.5, jitter=jitter))
+    applied = _spy_commands(harness, monkeypatch)
+    computed = _spy_ticks(monkeypatch)
+    out = harness.run_episode(seed=3, latency_s=latency_ms * 1e-3)
+    assert out.modes[-1] == "POLICY" and out.survived
+
+    dt = harness.dt_s
+    latency = latency_ms * 1e-3
+    # in order, none lost, except those still in flight at the end
+    assert 0 <= len(computed) - len(applied) <= math.ceil(latency * (1 + jitter) / harness.contract.control_period_s)
+    delays = []
+    for (t_applied, q_applied, _, _), (t_tick, q_tick) in zip(applied, computed):
+        np.testing.assert_array_equal(q_applied, q_tick)
+        delays.append(t_applied - t_tick)
+    delays = np.array(delays)
+    # a command acts from the first physics step at or after its arrival: delay in [drawn latency, + one step)
+    assert delays.min() >= latency * (1 - jitter) - 1e-9
+    assert delays.max() < latency * (1 + jitter) + dt + 1e-9
+    if jitter > 0.0:
+        assert delays.std() > 0.1 * latency  # drawn per command, not one offset
+        assert out.mean_latency_s == pytest.approx(latency, rel=0.2)
+    else:
+        assert np.ptp(delays) < dt + 1e-9
+
+
+def test_an_episode_is_reproducible_from_its_seed(harness, monkeypatch):
+    monkeypatch.setattr(harness, "config", Sim2SimConfig(episode_s=2.3))
+    first, again, other = (harness.run_episode(seed, 0.004) for seed in (5, 5, 6))
+    assert first == again
+    assert other.phase_s != first.phase_s and other.mean_latency_s != first.mean_latency_s
+
+
+def test_command_link_delivers_in_order_whatever_the_draws():
+    # latencies U[0, 60 ms] at a 20 ms period: drawn alone, later commands would overtake earlier ones
+    link = _CommandLink(latency_s=0.03, jitter=1.0, rng=np.random.default_rng(0))
+    for n in range(50):
+        link.send(n * 0.02, n)
+    arrivals = np.array([a for a, _ in link.queue])
+    drawn = np.array([n * 0.02 for n in range(50)]) + np.array(link.drawn)
+    assert np.all(np.diff(arrivals) >= 0.0) and np.all(arrivals >= drawn)
+    assert np.any(arrivals > drawn + 1e-6)  # some were held back behind a slower predecessor
+    assert min(link.drawn) >= 0.0 and max(link.drawn) <= 0.06 and np.ptp(link.drawn) > 0.03
+    assert link.arrived(10.0) == list(range(50)) and link.arrived(20.0) == []
+
+
+def test_command_link_at_zero_latency_delivers_at_once():
+    link = _CommandLink(latency_s=0.0, jitter=0.5, rng=np.random.default_rng(0))
+    link.send(0.01, "a")
+    assert link.arrived(0.009) == [] and link.arrived(0.01) == ["a"] and link.arrived(1.0) == []
+
+
+def test_pitch_and_handstand_sample():
+    down = (math.cos(math.pi / 4), 0.0, math.sin(math.pi / 4), 0.0)  # +90 deg about body y: nose straight down
+    assert body_pitch_deg(np.array([1.0, 0.0, 0.0, 0.0])) == pytest.approx(0.0)
+    assert body_pitch_deg(np.array(down)) == pytest.approx(90.0)
+    air = np.zeros(4, dtype=bool)
+    rear_down = air.copy()
+    rear_down[robot.leg_index("RL")] = True
+    front_down = air.copy()
+    front_down[[robot.leg_index("FR"), robot.leg_index("FL")]] = True
+    assert handstand_sample(np.array(down), front_down, 45.0)
+    assert not handstand_sample(np.array(down), rear_down, 45.0)
+    assert not handstand_sample(np.array([1.0, 0.0, 0.0, 0.0]), air, 45.0)
+
+
+def test_parse_latency_ms():
+    assert parse_latency_ms("0, 3,6.5") == (0.0, 3.0, 6.5)
+    for bad, match in (("0,x", "'x' is not a number"), ("", "comma-separated"), ("1,,2", "comma-separated"),
+                       ("-1", "must be in"), ("nan", "must be in")):
+        with pytest.raises(ValueError, match=match):
+            parse_latency_ms(bad)
+
+
+def _outcome(survived, time_in_policy_s, termination="", success=None):
+    return EpisodeOutcome(seed=0, latency_s=0.0, phase_s=0.0, modes=("PASSIVE", "STAND", "POLICY"),
+                          policy_start_s=2.0, survived=survived, termination=termination, reason="",
+                          end_s=2.0 + time_in_policy_s, time_in_policy_s=time_in_policy_s,
+                          success=survived if success is None else success, commands_sent=1, commands_applied=1,
+                          mean_latency_s=0.0, final_pitch_deg=0.0, hold_ticks=None, hold_ok_ticks=None,
+                          handstand_held=None)
+
+
+def test_summarise_counts_and_takes_the_median_over_falls_only():
+    row = summarise(3.0, [_outcome(True, 10.0), _outcome(False, 1.0, "FALL"), _outcome(False, 3.0, "FALL"),
+                          _outcome(False, 2.0, "FORBIDDEN_CONTACT"), _outcome(True, 10.0, success=False)])
+    assert row.episodes == 5 and row.survived_pct == 40.0 and row.success_pct == 20.0
+    assert row.median_fall_s == 2.0 and row.failures == {"FALL": 2, "FORBIDDEN_CONTACT": 1}
+    assert summarise(0.0, [_outcome(True, 10.0)]).median_fall_s is None
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "jumper_train.cli", "sim2sim", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_cli_bad_inputs_are_one_line_and_exit_2(repo_root, tmp_path):
+    missing = _cli(str(tmp_path / "nope.onnx"), cwd=repo_root)
+    bad_list = _cli(POLICY, "--latency-ms", "0,3ms", cwd=repo_root)
+    for out, words in ((missing, ("nope.onnx", "not found")), (bad_list, ("--latency-ms", "'3ms'"))):
+        assert out.returncode == 2
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("jumper-train sim2sim: error:"), out.stderr
+        assert all(w in lines[0] for w in words) and "Traceback" not in out.stderr
+
+
+def test_cli_prints_the_table_and_writes_json(repo_root, tmp_path):
+    path = tmp_path / "s2s.json"
+    out = _cli(POLICY, "--episodes", "2", "--latency-ms", "0,4", "--episode-s", "2.5", "--no-progress",
+               "--json", str(path), cwd=repo_root)
+    assert out.returncode == 0, out.stderr
+    assert "| latency ms | episodes | survived | success |" in out.stdout
+    assert "| 0 | 2 | 100% | 0% |" in out.stdout and "| 4 | 2 | 100% | 0% |" in out.stdout
+    doc = json.loads(path.read_text())
+    assert [r["latency_ms"] for r in doc["rows"]] == [0.0, 4.0] and doc["physics_dt_s"] == pytest.approx(0.002)
+    assert [e["seed"] for e in doc["episodes"]] == [0, 1, 0, 1]
+    assert all(e["modes"] == ["PASSIVE", "STAND", "POLICY"] and e["handstand_held"] is False for e in doc["episodes"])
+
+
+def test_an_episode_that_never_reaches_policy_is_a_failure(harness, monkeypatch):
+    monkeypatch.setattr(harness, "config", Sim2SimConfig(episode_s=1.0))  # STAND lasts 2 s
+    out = harness.run_episode(seed=0, latency_s=0.0)
+    assert out.modes == ("PASSIVE", "STAND") and out.policy_start_s is None and out.time_in_policy_s is None
+    assert not out.survived and out.termination == "NO_POLICY" and not out.success
