@@ -266,6 +266,15 @@ class ObservationBuilder:
             ))
             col += r.term.size
         self._plan = tuple(plan)
+        # ... and the same scale and clip as whole-row vectors, applied once after every term is written: per
+        # element the same float32 multiply, minimum and maximum as term by term (x * 1 and min(x, inf) are exact),
+        # three numpy calls per tick instead of up to three per term
+        scale = np.concatenate([np.full(t.size, t.scale, np.float32) for t in self.terms]) if self.terms else None
+        self._scale_row = None if scale is None or np.all(scale == 1.0) else scale
+        clip = np.concatenate([np.full(t.size, np.inf if t.clip is None else t.clip, np.float32) for t in self.terms]) \
+            if self.terms else None
+        self._clip_row = None if clip is None or np.all(np.isinf(clip)) else clip
+        self._neg_clip_row = None if self._clip_row is None else -self._clip_row
 
     @classmethod
     def from_contract(cls, contract) -> ObservationBuilder:
@@ -335,13 +344,12 @@ class ObservationBuilder:
             if out is None:
                 n = raw.shape[0]
                 out = np.empty((n, self.obs_dim), dtype=np.float32)
-            view = out[:, start:stop]
-            view[...] = compute(raw, ctx, params)
-            if scale is not None:
-                np.multiply(view, scale, out=view)
-            if clip is not None:
-                np.minimum(view, clip, out=view)
-                np.maximum(view, -clip, out=view)
+            out[:, start:stop] = compute(raw, ctx, params)
+        if self._scale_row is not None:
+            np.multiply(out, self._scale_row, out=out)
+        if self._clip_row is not None:
+            np.minimum(out, self._clip_row, out=out)
+            np.maximum(out, self._neg_clip_row, out=out)
         return out
 
 
