@@ -11,6 +11,7 @@ import array
 import json
 import os
 import pathlib
+import signal
 import threading
 import time
 
@@ -20,8 +21,9 @@ from geometry_msgs.msg import PoseStamped, Twist
 from jumper_msgs.msg import ControllerStatus, EpisodeStatus, HeightMap, JointCommand
 from jumper_msgs.srv import SetMode
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
@@ -312,7 +314,11 @@ class ControllerNode(Node):
                     self.core.modes.trip(f"internal: {type(exc).__name__}: {exc}", self._now_s())
             deadline += period
             if wall_now - deadline > period:  # overran by more than a period: skip ahead instead of bursting
-                self._missed += int((wall_now - deadline) // period)
+                missed = int((wall_now - deadline) // period)
+                self._missed += missed
+                # a stall this long lets a robot's (or sim_node's) command timeout fire: say so, with its size
+                self.get_logger().warning(f"control loop stalled: {1e3 * (wall_now - deadline + period):.0f} ms "
+                                          f"since the tick was due, {missed} tick(s) skipped", throttle_duration_sec=1.0)
                 deadline = wall_now + period
 
     def _tick(self) -> None:
@@ -409,18 +415,28 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
+    # SIGINT/SIGTERM only set a flag: rclpy's own handler raises KeyboardInterrupt wherever the main thread is,
+    # and inside a subscription's take it surfaced as "RuntimeError: Unable to convert call argument '0' to Python
+    # object", a traceback on every stop
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     try:
         node = ControllerNode()
     except ValueError as exc:  # bad parameters: one clear start-up error, no traceback
         rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start: {exc}")
         rclpy.try_shutdown()
         raise SystemExit(2) from None
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except ExternalShutdownException:
         pass
     finally:
+        node.get_logger().info("stopping")
         node.destroy_node()
         rclpy.try_shutdown()
 

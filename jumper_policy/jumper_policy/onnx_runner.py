@@ -89,6 +89,8 @@ class OnnxPolicy:
         self._binding = self._session.io_binding()
         self._binding.bind_ortvalue_input(INPUT_NAME, ort.OrtValue.ortvalue_from_numpy(self.obs_buffer))
         self._binding.bind_ortvalue_output(OUTPUT_NAME, ort.OrtValue.ortvalue_from_numpy(self._action_buffer))
+        # onnxruntime allocates and plans on the first run: do it now, not in the first POLICY tick
+        self._session.run_with_iobinding(self._binding)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.ascontiguousarray(obs, dtype=np.float32)
