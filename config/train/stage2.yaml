@@ -39,7 +39,10 @@ env:
   # tracks run along +x: command forward progress, start facing it
   commands: {type: velocity, zero_fraction: 0.0, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],
              ang_vel_z_radps: [-0.2, 0.2], resample_s: 20.0}
-  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: false}
+  # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
+  # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four
+  # of every five iterations held guide steps only (stage-1 run of session 2, iterations 0-240).
+  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: true}
   rewards:
     - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.5}}
     - {name: track_ang_vel_exp, weight: 0.5, params: {std: 0.5}}

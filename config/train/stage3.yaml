@@ -38,7 +38,10 @@ env:
   terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true, params: {tile_size_y_m: 4.0, collision: boxes}}
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
   commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5]}
-  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: false}
+  # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
+  # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four
+  # of every five iterations held guide steps only (stage-1 run of session 2, iterations 0-240).
+  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: true}
   rewards:
     - {name: goal_velocity, weight: 1.5}
     - {name: goal_heading_exp, weight: 0.5}

@@ -33,8 +33,11 @@ def test_guided_rollout_executes_guide_actions_in_the_first_patches(repo_root, t
 
     patch = 5
     cfg = small_config(repo_root, 1, n_envs=6, iterations=3, patch_len=patch)
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(  # every episode from its first step
+        cfg.env, init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False)))
+    n0 = cfg.jumpstart.n0_patches
     runner = Runner(cfg, tmp_path, guide=stage0_policy, progress=False)
-    assert runner.schedule.n_guide_patches(0) == 2
+    assert n0 >= 2 and runner.schedule.n_guide_patches(0) == n0
     guide = ort.InferenceSession(stage0_policy, providers=["CPUExecutionProvider"])
     start = 0
     for term in runner.env.contract.observation_terms:
@@ -48,7 +51,7 @@ def test_guided_rollout_executes_guide_actions_in_the_first_patches(repo_root, t
         s = runner.storage
         for t in range(patch):
             step_in_episode = start_steps + t  # no episode ends this early: the stand-up cannot fail in 15 steps
-            guided = step_in_episode < 2 * patch
+            guided = step_in_episode < n0 * patch
             assert (s.learner_mask[t].numpy() == (~guided)).all(), f"iteration {iteration} step {t}"
             guide_obs = s.obs[t].numpy().copy()
             guide_obs[:, command] = 0.0  # a stage-0 guide is given a zero command (it never saw another)

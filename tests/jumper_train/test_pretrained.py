@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -32,8 +34,10 @@ def test_checkpoint_works_as_a_guide(repo_root, tmp_path, small_config, stage0_p
 
     s0 = Runner(small_config(repo_root, 0, n_envs=4, iterations=1, patch_len=5), tmp_path / "s0", progress=False)
     ckpt = s0.learn()
-    s1 = Runner(small_config(repo_root, 1, n_envs=4, iterations=1, patch_len=5), tmp_path / "s1", guide=str(ckpt),
-                progress=False)
+    cfg1 = small_config(repo_root, 1, n_envs=4, iterations=1, patch_len=5)
+    cfg1 = dataclasses.replace(cfg1, env=dataclasses.replace(  # every episode from its first step
+        cfg1.env, init=dataclasses.replace(cfg1.env.init, random_initial_episode_step=False)))
+    s1 = Runner(cfg1, tmp_path / "s1", guide=str(ckpt), progress=False)
     s1.collect()
     assert (s1.storage.learner_mask == 0).all()  # every step of the first patch was the guide's
     with torch.no_grad():
