@@ -83,7 +83,18 @@ def _pitch_deg(qx: float, qy: float, qz: float, qw: float) -> float:
     return math.degrees(math.asin(max(-1.0, min(1.0, -x_axis_z))))
 
 
-def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threading.Event) -> None:
+# Who must have discovered whom before the sim runs: (node, topic it subscribes). Under load DDS discovery took
+# ~2 s here; a sim started at once ran its kick-up unrecorded, and a controller whose first commands got through
+# but whose sensor stream stalled let the sim's command timeout drop the robot in STAND.
+GATE_SUBSCRIPTIONS = (("controller", "/joint_states"), ("controller", "/imu"), ("controller", "/episode_status"),
+                      ("controller", "/clock"),
+                      ("sim_node", "/joint_command"), ("recorder", "/odom"), ("recorder", "/joint_states"))
+GATE_PUBLISHERS = ("/controller_status", "/odom", "/episode_status")
+
+
+def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threading.Event,
+            running: threading.Event) -> None:
+    """Collects the trace; unpauses the (start_paused) sim once every node sees what it needs (sets running)."""
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -115,7 +126,7 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
             trace.terminations.append((msg.sim_time, msg.termination))
 
     def on_status(msg: ControllerStatus) -> None:
-        t = trace.t[-1] if trace.t else 0.0  # the controller runs on the wall clock: place it at the latest sim time
+        t = trace.t[-1] if trace.t else 0.0  # statuses are placed at the latest sim time seen
         if msg.mode != trace.mode_now:
             trace.mode_t.append(t)
             trace.mode.append(msg.mode)
@@ -128,12 +139,28 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
     node.create_subscription(Odometry, "/odom", on_odom, qos_profile_sensor_data)
     node.create_subscription(EpisodeStatus, "/episode_status", on_episode, 10)
     node.create_subscription(ControllerStatus, "/controller_status", on_status, 10)
+    from std_srvs.srv import SetBool
+
+    pause = node.create_client(SetBool, "/sim/pause")
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     ready.set()
+
+    def discovered() -> bool:
+        subscribed = all(any(i.node_name == name for i in node.get_subscriptions_info_by_topic(topic))
+                         for name, topic in GATE_SUBSCRIPTIONS)
+        return (subscribed and all(node.count_publishers(t) > 0 for t in GATE_PUBLISHERS)
+                and pause.service_is_ready())
+
+    request = None
     try:
         while not stop.is_set() and context.ok():
             executor.spin_once(timeout_sec=0.05)
+            if request is None and discovered():
+                time.sleep(0.2)  # the graph is known here; give the pairwise matches a moment more
+                request = pause.call_async(SetBool.Request(data=False))
+            if request is not None and request.done() and not running.is_set():
+                running.set()
     finally:
         executor.shutdown()
         node.destroy_node()
@@ -221,12 +248,12 @@ def main(argv=None) -> int:
     wall_start = time.monotonic()
     try:
         # the monitor first, so that discovery is done before the nodes publish their first messages
-        ready = threading.Event()
-        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready), daemon=True)
+        ready, running = threading.Event(), threading.Event()
+        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready, running), daemon=True)
         mon.start()
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
-                      "episode_status_rate_hz": 50.0}
+                      "episode_status_rate_hz": 50.0, "start_paused": True}
         for item in args.sim_param:
             name, sep, value = item.partition(":=")
             if not sep:
@@ -234,8 +261,10 @@ def main(argv=None) -> int:
             sim_params[name] = value
         launcher.start("jumper_sim", "sim_node", params_file=REPO / "config" / "sim.yaml", params=sim_params)
         launcher.start("jumper_policy", "controller", params_file=REPO / "config" / "controller.yaml",
-                       params={"policy_path": str(policy), "autostart": True})
+                       params={"policy_path": str(policy), "autostart": True, "use_sim_time": True})
         launcher.start("jumper_policy", "recorder", params={"output": str(out / "demo.mcap")})
+        wait_for(lambda: running.is_set() or interrupted.is_set(), 60.0,
+                 what="discovery between sim_node, controller, recorder and the demo (sim still paused)")
         wait_for(lambda: trace.sim_time > 0.0 or interrupted.is_set(), 60.0, what="the first EpisodeStatus")
         last_print = 0.0
         tty = sys.stdout.isatty()
@@ -282,6 +311,8 @@ def main(argv=None) -> int:
         try:
             n = render_video(out / "demo.mcap", video, terrain, level, args.seed)
             print(f"demo: video of {n} frames from the recording")
+            if video.suffix == ".gif" and n:
+                frames_strip(video, out / "demo_frames.png")
         except Exception as exc:  # a missing GL backend must not cost the rest of the demo's results
             print(f"demo: no video ({type(exc).__name__}: {exc})", file=sys.stderr)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -289,8 +320,23 @@ def main(argv=None) -> int:
     for key, value in summary.items():
         print(f"  {key:26s} {value}")
     print(f"  files: {out / 'demo.png'}, {out / 'demo.mcap'}" + (f", {video}" if video.exists() else "")
+          + (f", {out / 'demo_frames.png'}" if (out / "demo_frames.png").exists() else "")
           + f", {out / 'summary.json'}, logs in {out / 'logs'}/")
     return 130 if interrupted.is_set() else 0
+
+
+def frames_strip(gif: Path, path: Path, n: int = 6, width: int = 320) -> None:
+    """n frames of the video, evenly spaced from the first to the last, side by side in one PNG (for a README)."""
+    from PIL import Image, ImageSequence
+
+    with Image.open(gif) as video:
+        frames = [f.convert("RGB") for f in ImageSequence.Iterator(video)]
+    picks = [frames[round(i * (len(frames) - 1) / max(n - 1, 1))] for i in range(n)]
+    height = round(picks[0].height * width / picks[0].width)
+    strip = Image.new("RGB", (width * n, height))
+    for i, frame in enumerate(picks):
+        strip.paste(frame.resize((width, height)), (i * width, 0))
+    strip.save(path)
 
 
 def render_video(recording: Path, path: Path, terrain: str, level: int, seed: int, fps: float = 10.0) -> int:

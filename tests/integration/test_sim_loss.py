@@ -1,6 +1,6 @@
 """Killing the simulator under a running policy: the controller falls back to DAMPING on stale inputs.
 
-Here the controller runs on the wall clock (no use_sim_time), as `make demo` and a real robot run it: under sim time
+Here the controller runs on the wall clock (no use_sim_time), as a real robot runs it (`make demo` uses sim time): under sim time
 a dead simulator also stops the controller's clock (no /clock), so no deadline and no staleness can elapse in
 its time base; the controller then simply stops ticking. The sim is paced to real time.
 
