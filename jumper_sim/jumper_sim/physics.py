@@ -163,7 +163,7 @@ class RobotSim:
         if not kind:
             kind, level = self.kind, self.level
         level = 0 if level is None else level
-        key = (kind, int(level), int(seed))
+        key = (kind, int(level), int(seed) if kind != PLANE else 0)  # the plane is the same for every seed
         terrain, sim = self._terrain, getattr(self, "sim", None)
         if key != self._terrain_key:
             terrain = None

@@ -68,7 +68,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         raise ValueError(f"--episodes must be in 1..{MAX_EVAL_ENVS}, got {episodes}")
     if not 0 <= level <= 9:
         raise ValueError(f"--level must be in 0..9, got {level}")
-    kinds = () if terrain == "flat" else (terrain,)
+    # T1/T2 are flat ground: the trainer's plane (stage 1 trains on it), with the task's commands
+    kinds = () if terrain == "flat" or terrain in TASK_ZERO_FRACTION else (terrain,)
     env_cfg = dataclasses.replace(
         cfg.env, commands=task_commands(cfg.env.commands, terrain), n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
         terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
