@@ -43,8 +43,15 @@ def _atomic_copy(src: pathlib.Path, dst: pathlib.Path) -> None:
     os.replace(tmp, dst)
 
 
+SHIPPED_POLICY = "policy.onnx"
+IN_TRAINING_POLICY = "policy_in_training.onnx"  # not stage*/policy.onnx: the controller and demo never pick it
+
+
 def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_reports: list[str | pathlib.Path],
-              command: str, notes: str = "") -> pathlib.Path:
+              command: str, notes: str = "", in_training: bool = False) -> pathlib.Path:
+    """in_training: a run that has not met its stage's bar yet is saved to resume (checkpoint, curves, card) and
+    its ONNX written as policy_in_training.onnx, so the controller's default ("stage 3, else the highest
+    stageN/policy.onnx") and `make demo` keep running the last shipped stage."""
     import torch
 
     from .export import export_run
@@ -64,14 +71,21 @@ def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_rep
         report.pop("per_episode", None)
         evals.append(report)
 
+    policy_name = IN_TRAINING_POLICY if in_training else SHIPPED_POLICY
+    stale = out / (SHIPPED_POLICY if in_training else IN_TRAINING_POLICY)
+    if in_training and stale.exists():
+        raise ValueError(f"{out} holds a shipped {SHIPPED_POLICY}: write an in-training card elsewhere")
     _atomic_copy(ckpt_path, out / "checkpoint.pt")
-    export_run(out / "checkpoint.pt", out / "policy.onnx")  # verified against torch as it is written
+    export_run(out / "checkpoint.pt", out / policy_name)  # verified against torch as it is written
+    if not in_training:
+        stale.unlink(missing_ok=True)
     curves = plot_history(history, out / "training_curves.png")
     train_s = sum(r.get("perf/collect_s", 0.0) + r.get("perf/update_s", 0.0) for r in history)
     stage = int(config["stage"])
     card = {
         "id": f"stage{stage}-{config_hash(config)[:8]}-it{ckpt['iteration']}",
         "stage": stage,
+        "status": "in training (not shipped)" if in_training else "shipped",
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": command,
         "resume": f"jumper-train stage {stage} --resume {out / 'checkpoint.pt'} --out {run_dir}"
@@ -87,7 +101,7 @@ def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_rep
         "config_sha256": config_hash(config),
         "config": config,
         "evaluation": evals,
-        "files": {"policy": "policy.onnx", "checkpoint": "checkpoint.pt",
+        "files": {"policy": policy_name, "checkpoint": "checkpoint.pt",
                   "curves": curves.name if curves else None},
         "notes": notes,
     }
@@ -100,10 +114,12 @@ def card_markdown(card: dict[str, Any]) -> str:
     m = card["machine"]
     hours = card["training_time_s"] / 3600.0
     lines = [
-        f"# Model card: stage {card['stage']} policy `{card['id']}`",
+        f"# Model card: stage {card['stage']} policy `{card['id']}`"
+        + (" (IN TRAINING, not shipped)" if card.get("status", "shipped") != "shipped" else ""),
         "",
         "| | |",
         "|---|---|",
+        f"| status | {card.get('status', 'shipped')}: `{card['files']['policy']}` |",
         f"| trained with | `{card['command']}` |",
         f"| guide | {card['guide'] or 'none (plain PPO)'} |",
         f"| seed | {card['seed']} |",

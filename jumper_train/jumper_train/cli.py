@@ -148,8 +148,9 @@ def cmd_card(args) -> int:
     from .card import make_card
 
     notes = args.notes.read_text() if args.notes else ""
-    path = make_card(args.run, args.out, args.eval or [], args.train_command, notes)
-    print(f"wrote {path} (+ card.json, policy.onnx, checkpoint.pt, training_curves.png in {args.out})")
+    path = make_card(args.run, args.out, args.eval or [], args.train_command, notes, in_training=args.in_training)
+    policy = "policy_in_training.onnx" if args.in_training else "policy.onnx"
+    print(f"wrote {path} (+ card.json, {policy}, checkpoint.pt, training_curves.png in {args.out})")
     return 0
 
 
@@ -216,6 +217,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="the command line that trained the run, as typed")
     p.add_argument("--notes", type=pathlib.Path, help="markdown file: what was tried, what was seen")
     p.add_argument("--out", required=True, type=pathlib.Path, help="e.g. models/policies/stage0")
+    p.add_argument("--in-training", action="store_true",
+                   help="not shipped yet: save checkpoint + card, ONNX as policy_in_training.onnx (no default)")
 
     args = parser.parse_args(argv)
     handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card,

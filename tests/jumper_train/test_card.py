@@ -23,3 +23,26 @@ def test_card_is_built_from_the_run_and_its_eval(tmp_path, stage0_policy):
     assert (out / "checkpoint.pt").stat().st_size > 0 and (out / "training_curves.png").stat().st_size > 0
     text = md.read_text()
     assert "| 0 | flat |" in text and card["id"] in text and "--resume" in card["resume"]
+
+
+def test_an_in_training_card_keeps_the_controller_on_the_shipped_stages(tmp_path, stage0_policy):
+    import pytest
+
+    from jumper_policy.core import find_default_policy
+    from jumper_train.card import make_card
+
+    run = pathlib.Path(stage0_policy).parent
+    models = tmp_path / "models"
+    shipped = models / "stage0"
+    make_card(run, shipped, [], "jumper-train stage 0 --out run")
+    training = models / "stage1"
+    md = make_card(run, training, [], "jumper-train stage 1 --out run", in_training=True)
+    card = json.loads((training / "card.json").read_text())
+    assert card["status"] == "in training (not shipped)" and card["files"]["policy"] == "policy_in_training.onnx"
+    assert (training / "policy_in_training.onnx").exists() and not (training / "policy.onnx").exists()
+    assert "IN TRAINING" in md.read_text()
+    assert find_default_policy([models]) == shipped / "policy.onnx"  # the controller's default is unchanged
+    with pytest.raises(ValueError, match="shipped"):
+        make_card(run, shipped, [], "x", in_training=True)  # never next to a shipped policy
+    make_card(run, training, [], "jumper-train stage 1 --out run")  # shipping it later replaces the in-training ONNX
+    assert (training / "policy.onnx").exists() and not (training / "policy_in_training.onnx").exists()
