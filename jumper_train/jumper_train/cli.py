@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import pathlib
 import sys
@@ -135,11 +136,21 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def _cmd_vel(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise ValueError(f"--cmd-vel {text!r}: expected three numbers vx,vy,wz (m/s, m/s, rad/s)")
+    return values
+
+
 def cmd_sim2sim(args) -> int:
     from .sim2sim import Sim2SimConfig, run_cli
 
     config = Sim2SimConfig(episode_s=args.episode_s, jitter=args.jitter, physics_dt_s=args.physics_dt_s,
-                           terrain=args.terrain, level=args.level)
+                           terrain=args.terrain, level=args.level, cmd_vel=_cmd_vel(args.cmd_vel))
     return run_cli(args.policy, args.latency_ms, args.episodes, args.seed, config, args.json,
                    progress=not args.no_progress)
 
@@ -207,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--level", type=int, default=None, help="terrain level (default: config/sim.yaml's)")
     p.add_argument("--episode-s", type=float, default=12.0, help="sim seconds per episode, STAND included")
     p.add_argument("--seed", type=int, default=0, help="first episode seed")
+    p.add_argument("--cmd-vel", default="0,0,0", help="velocity policies: vx,vy,wz sent as /cmd_vel (default 0,0,0)")
     p.add_argument("--json", help="also write rows and per-episode outcomes to this JSON file")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
 

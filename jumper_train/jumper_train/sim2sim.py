@@ -28,7 +28,9 @@ entering POLICY to the failure. Success: stage 0 uses eval.py's stage-0 definiti
 episode run): the handstand is held at every control tick of the episode's last metrics.hold_window_s (5 s): both
 rear feet off the ground (no contact in any physics step since the previous tick, as the trainer's foot contact is
 any substep of a control step) and the body x axis >= metrics.hold_min_pitch_deg (45) below the horizon; goal
-policies on a terrain with a goal: the goal region reached; others: survived. Episode i of a sweep uses seed
+policies on a terrain with a goal: the goal region reached; velocity stages >= 1: survived, and no foot but the
+stance foot on the ground at any tick after the trainer's monopedal grace (non_stance_foot_contact grace_steps,
+counted from entering POLICY). Episode i of a sweep uses seed
 seed + i at every latency (phase, latency draws and the sim's reset), so the rows compare the same episodes.
 """
 from __future__ import annotations
@@ -70,6 +72,7 @@ class Sim2SimConfig:
     jitter: float = 0.5
     physics_dt_s: float | None = None
     terrain: str | None = None
+    cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # velocity policies: vx, vy (m/s), wz (rad/s) on /cmd_vel
     level: int | None = None
     controller_config_path: pathlib.Path = CONTROLLER_YAML
     sim_config_path: pathlib.Path = SIM_YAML
@@ -107,6 +110,8 @@ class EpisodeOutcome:
     hold_ticks: int | None  # stage 0: ticks in the last hold window ...
     hold_ok_ticks: int | None  # ... and those with the handstand held
     handstand_held: bool | None  # stage 0: hold_ok_ticks == hold_ticks > 0 (and survived)
+    mono_ticks: int | None = None  # stages >= 1: ticks after the monopedal grace (counted from entering POLICY) ...
+    mono_violation_ticks: int | None = None  # ... and those with a foot but the stance foot on the ground
 
 
 @dataclasses.dataclass(frozen=True)
@@ -223,11 +228,19 @@ class Sim2Sim:
         self.every = {name: node.every_n_steps(getattr(node, f"{name}_rate_hz"))
                       for name in ("joint_state", "imu", "heightmap", "odom")}
         self.metrics = None
-        if self.contract.stage == 0:
-            from .config import load_train_config
-            from .eval import CONFIG_DIR
+        self.monopedal: tuple[int, float] | None = None  # (stance foot index, grace s after entering POLICY)
+        from .config import load_train_config
+        from .env import mc_grace
+        from .eval import CONFIG_DIR
 
-            self.metrics = load_train_config(CONFIG_DIR / "stage0.yaml").env.metrics
+        stage_env = load_train_config(CONFIG_DIR / f"stage{self.contract.stage}.yaml").env
+        if self.contract.stage == 0:
+            self.metrics = stage_env.metrics
+        else:
+            # the trainer's monopedal rule: any foot but the stance foot touching after the grace ends the episode;
+            # the grace counts from the standing start there, from entering POLICY (the STAND end pose) here
+            self.monopedal = (robot.leg_index(self.contract.stance_leg),
+                              mc_grace(stage_env) * self.contract.control_period_s)
 
     def new_core(self) -> ControllerCore:
         """A fresh controller, as `ros2 run jumper_policy controller` starts one."""
@@ -280,12 +293,16 @@ class Sim2Sim:
         rng = np.random.default_rng(seed)
         sim.reset(node.terrain, node.level, seed)
         core = self.new_core()
+        if self.contract.command_type == "velocity" and any(cfg.cmd_vel):
+            refused = core.on_cmd_vel(*cfg.cmd_vel)
+            if refused:
+                raise ValueError(f"--cmd-vel {list(cfg.cmd_vel)}: {refused}")
         if self.contract.command_type == "goal" and sim.terrain is not None:
             core.on_goal(*(float(v) for v in sim.terrain.goal.centre_xy_m))  # what a user sends on /goal_pose
         period = core.control_period_s
         phase = float(rng.uniform(0.0, period))
         link = _CommandLink(latency_s, cfg.jitter, rng)
-        tracker = _EpisodeTracker(self.metrics, cfg.episode_s, core.modes.mode)
+        tracker = _EpisodeTracker(self.metrics, cfg.episode_s, core.modes.mode, self.monopedal)
         n_steps = int(round(cfg.episode_s / dt))
         n_ticks, last_command_s, damping, applied = 0, None, False, 0
         foot_touched = np.zeros(len(robot.LEG_NAMES), dtype=bool)
@@ -349,8 +366,11 @@ class Sim2Sim:
 class _EpisodeTracker:
     """Modes, the POLICY entry, supervisor trips and the stage-0 hold samples of one episode, tick by tick."""
 
-    def __init__(self, metrics: Any, episode_s: float, initial_mode: Mode) -> None:
+    def __init__(self, metrics: Any, episode_s: float, initial_mode: Mode,
+                 monopedal: tuple[int, float] | None = None) -> None:
         self.metrics = metrics
+        self.monopedal = monopedal
+        self.mono_ticks = self.mono_violation_ticks = 0
         self.hold_from_s = None if metrics is None else episode_s - metrics.hold_window_s
         self.modes: list[str] = [initial_mode.name]
         self.policy_start_s: float | None = None
@@ -368,6 +388,11 @@ class _EpisodeTracker:
         if mode == Mode.DAMPING:  # a supervisor trip: the controller now only damps, the run is lost
             self.trip = str(result.trip) if result.trip is not None else "controller in DAMPING"
             self.stopped, self.stop_s = True, tau_s
+        if (self.monopedal is not None and self.policy_start_s is not None
+                and tau_s > self.policy_start_s + self.monopedal[1] + _EPS):
+            others = np.delete(foot_touched, self.monopedal[0])
+            self.mono_ticks += 1
+            self.mono_violation_ticks += bool(others.any())
         if self.hold_from_s is not None and tau_s > self.hold_from_s + _EPS:
             self.hold_ticks += 1
             self.hold_ok_ticks += handstand_sample(quat_wxyz, foot_touched, self.metrics.hold_min_pitch_deg)
@@ -391,6 +416,8 @@ class _EpisodeTracker:
             success = True
         else:
             success = survived and command_type != "goal"
+            if self.monopedal is not None:  # stages >= 1: on the stance foot alone after the grace
+                success = success and self.mono_ticks > 0 and self.mono_violation_ticks == 0
         return EpisodeOutcome(
             seed=seed, latency_s=latency_s, phase_s=phase_s, modes=tuple(self.modes),
             policy_start_s=self.policy_start_s, survived=survived, termination=termination, reason=reason,
@@ -398,7 +425,9 @@ class _EpisodeTracker:
             success=bool(success), commands_sent=len(link.drawn), commands_applied=applied,
             mean_latency_s=float(np.mean(link.drawn)) if link.drawn else 0.0, final_pitch_deg=final_pitch_deg,
             hold_ticks=None if self.metrics is None else self.hold_ticks,
-            hold_ok_ticks=None if self.metrics is None else self.hold_ok_ticks, handstand_held=held)
+            hold_ok_ticks=None if self.metrics is None else self.hold_ok_ticks, handstand_held=held,
+            mono_ticks=None if self.monopedal is None else self.mono_ticks,
+            mono_violation_ticks=None if self.monopedal is None else self.mono_violation_ticks)
 
 
 def summarise(latency_ms: float, outcomes: Sequence[EpisodeOutcome]) -> LatencyRow:
@@ -417,7 +446,8 @@ def summarise(latency_ms: float, outcomes: Sequence[EpisodeOutcome]) -> LatencyR
 
 def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
     cfg, node = harness.config, harness.node_config
-    success = "handstand held (eval.py stage 0)" if harness.contract.stage == 0 else "success"
+    success = ("handstand held (eval.py stage 0)" if harness.contract.stage == 0 else
+               "success: survived on the stance foot alone after the trainer's grace (counted from POLICY)")
     head = (f"sim2sim of `{harness.policy_path}` (stage {harness.contract.stage}): ControllerCore -> RobotSim, "
             f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
             f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, seeds {seed}..; {success}\n\n"

@@ -212,3 +212,36 @@ def test_an_episode_that_never_reaches_policy_is_a_failure(harness, monkeypatch)
     out = harness.run_episode(seed=0, latency_s=0.0)
     assert out.modes == ("PASSIVE", "STAND") and out.policy_start_s is None and out.time_in_policy_s is None
     assert not out.survived and out.termination == "NO_POLICY" and not out.success
+
+
+def test_monopedal_success_needs_the_stance_foot_alone_after_the_grace():
+    """Stages >= 1: a non-stance foot on the ground after the grace (from entering POLICY) fails the episode."""
+    from types import SimpleNamespace
+
+    from jumper_policy.core import TickResult
+    from jumper_policy.modes import Mode
+    from jumper_sim.physics import Termination
+    from jumper_train.sim2sim import _EpisodeTracker
+
+    fl = robot.leg_index("FL")
+    running = SimpleNamespace(done=False, termination=Termination.NONE, reason="")
+    link = _CommandLink(0.0, 0.0, np.random.default_rng(0))
+
+    def run(touching_legs_after_grace):
+        tracker = _EpisodeTracker(None, 4.0, Mode.PASSIVE, monopedal=(fl, 1.0))
+        quat = np.array([1.0, 0.0, 0.0, 0.0])
+        for k in range(200):  # POLICY from 0 s, 20 ms ticks, grace 1 s
+            touched = np.zeros(4, dtype=bool)
+            touched[fl] = True
+            touched[[robot.leg_index(leg) for leg in ("FR", "RR")]] = True  # during the grace: allowed
+            if k * 0.02 > 1.0:
+                touched[:] = False
+                touched[fl] = True
+                touched[[robot.leg_index(leg) for leg in touching_legs_after_grace]] = True
+            tracker.on_tick(k * 0.02, TickResult(command=None, mode=Mode.POLICY, compute_s=0.0), quat, touched)
+        return tracker.outcome(0, 0.0, 0.0, running, 4.0, link, 0, 0.0, "velocity")
+
+    alone = run(())
+    assert alone.survived and alone.success and alone.mono_violation_ticks == 0 and alone.mono_ticks > 100
+    tapped = run(("FR",))
+    assert tapped.survived and not tapped.success and tapped.mono_violation_ticks == tapped.mono_ticks
