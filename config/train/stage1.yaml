@@ -39,7 +39,12 @@ env:
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
     - {name: lin_vel_z_l2, weight: -0.5}
     - {name: ang_vel_xy_l2, weight: -0.05}
-    - {name: orientation_l2, weight: -1.0, params: {gravity_target: [1.0, 0.0, 0.0]}}
+    # -0.25, not Table I's -1.0, for the reason stage 0 gives, and so is non_stance_contact_count below: with -1.0 on
+    # both, standing on four feet cost ~1.5/s more than tracking pays (orientation 2 x -1, three extra feet x -1),
+    # more than the termination (-200 x 0.02 = -4): once the guide was scheduled out (iteration 3200 of the
+    # session-2 run) the learner learned to fall at once (episodes 0.2 -> 0.13 s, 430 iterations). At -0.25 each,
+    # standing is worth living (+0.75/s) and the monopedal handstand still the best pose (+2/s).
+    - {name: orientation_l2, weight: -0.25, params: {gravity_target: [1.0, 0.0, 0.0]}}
     # smoothness and contact (Table I)
     - {name: joint_torques_l2, weight: -1.0e-5}
     - {name: action_rate_l2, weight: -0.01}
@@ -49,7 +54,7 @@ env:
     - {name: joint_deviation_l2, weight: -0.01}
     - {name: collision_count, weight: -10.0}
     # "penalties for ground contacts involving more than one foot" (Sec. III-B): also during the grace period
-    - {name: non_stance_contact_count, weight: -1.0}
+    - {name: non_stance_contact_count, weight: -0.25}
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
     - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
