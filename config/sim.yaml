@@ -61,6 +61,7 @@ sim_node:
       termination:
         stance_leg: FL           # the designated stance foot (foot heightmap centre)
         allowed_feet: [FR, FL, RR, RL]   # feet allowed to touch the ground; others are forbidden contacts
+        allowed_feet_grace_s: 0.0  # episode s before the others count (stage 1 check: controller STAND 2 s + trainer's 3 s)
         min_base_height_m: 0.08  # base height above the terrain below it
         min_up_z: -0.25          # world z of the body up axis; a handstand has ~0, so 0 would end it (trainer: -0.25)
         forbidden_contact: true  # base, hips, thighs, calves touching the ground end the episode

@@ -84,3 +84,8 @@ jumpstart:
   # N = 512). Edit m_paper_iterations to drop faster on a short budget.
   m_paper_iterations: 300
   n_paper_envs: 4096
+  # The last patch is not dropped at once: from n_t = 1 the guide's window shrinks one env step every K / 25
+  # iterations. Dropped at once (session-2 run, iteration 3200), the learner never learned the first 0.5 s of the
+  # stand-up it had always been handed: it stood on four feet until the monopedal rule ended it (1800 iterations,
+  # plateau at 2.9 s episodes). Taken back one step at a time, each hand-over starts where it already knows how to go on.
+  final_patch_decay_iterations: 1600

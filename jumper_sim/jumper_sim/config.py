@@ -96,13 +96,15 @@ class TerminationConfig:
     min_up_z (Playground handstand: -0.25 ends an episode; 0.0 = lying on its side), or the base more than
     max_drop_below_start_m below the start ground (a robot that lands on its feet in a T5/T6 pit; 0 disables).
     forbidden contact (if forbidden_contact): a group of robot.CONTACT_GROUP_NAMES touching the ground, or a foot
-    not in allowed_feet. out of bounds: the base leaves the terrain's height field, or |x| or |y| from the start
+    not in allowed_feet once the episode is allowed_feet_grace_s old (the trainer's monopedal rule has a grace: the
+    robot starts on four feet). out of bounds: the base leaves the terrain's height field, or |x| or |y| from the start
     pose exceeds bounds_m (0 disables). time out: episode time >= time_out_s (0 disables). stance_leg: the
     designated stance foot (the foot heightmap is centred on it).
     """
 
     stance_leg: str = "FL"
     allowed_feet: tuple[str, ...] = ("FR", "FL", "RR", "RL")
+    allowed_feet_grace_s: float = 0.0
     min_base_height_m: float = 0.08
     min_up_z: float = -0.25  # the trainer's rule in every stage: a handstand has the up axis horizontal (z ~ 0)
     forbidden_contact: bool = True
@@ -114,6 +116,7 @@ class TerminationConfig:
         _require(self.max_drop_below_start_m >= 0.0, "max_drop_below_start_m",
                  f"{self.max_drop_below_start_m} must be >= 0 (0 disables)")
         _require(self.time_out_s >= 0.0, "time_out_s", f"{self.time_out_s} must be >= 0 (0 disables)")
+        _require(self.allowed_feet_grace_s >= 0.0, "allowed_feet_grace_s", f"{self.allowed_feet_grace_s} must be >= 0")
         _choice(self.stance_leg, "stance_leg", robot.LEG_NAMES)
         for leg in self.allowed_feet:
             _choice(leg, "allowed_feet", robot.LEG_NAMES)

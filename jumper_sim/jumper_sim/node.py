@@ -6,7 +6,8 @@ executor thread only handles subscriptions and services; both threads share the 
 
 Publishes (stamped with sim time): JointState and Imu (SensorData QoS), HeightMap body + foot, Odometry (ground
 truth: pose in world_frame, twist in base_frame), /clock, EpisodeStatus (at its rate, and at once on a termination
-or reset), the measured real-time factor (std_msgs/Float64, 1 Hz of wall time). Subscribes JointCommand. Services:
+or reset), the measured real-time factor (std_msgs/Float64, 1 Hz of wall time). Subscribes JointCommand (one stamped in sim time before the last
+reset was computed from the old episode and is ignored). Services:
 ResetSim, pause (std_srvs/SetBool: true pauses) and step (std_srvs/Trigger: `step_count` physics steps while paused).
 """
 
@@ -99,6 +100,8 @@ class SimNode(Node):
         self._every = {name: cfg.every_n_steps(getattr(cfg, f"{name}_rate_hz"))
                        for name in ("joint_state", "imu", "heightmap", "odom", "clock", "episode_status")}
         self._clock_s = 0.0  # monotonic sim time across episodes (MuJoCo's time restarts at every reset)
+        self._reset_clock_s = 0.0  # _clock_s at the last reset: commands stamped before it are stale
+        self.stale_commands = 0
         self._step_index = 0
         self._paused = cfg.start_paused
         self._steps_requested = 0
@@ -109,6 +112,7 @@ class SimNode(Node):
         self._must_wait = False
         self._damping = False
         self._reject_log = _Throttle()
+        self._stale_log = _Throttle()
         self._last_termination = Termination.NONE
         self._lockstep = cfg.clock_mode == "lockstep" and cfg.lockstep_period_s > 0.0
         self._rtf = 0.0
@@ -182,6 +186,15 @@ class SimNode(Node):
     # -- subscriptions and services -----------------------------------------------------------------------------
     def _on_command(self, msg: JointCommand) -> None:
         with self._lock:
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if 0.0 < stamp < self._reset_clock_s - 1e-9:
+                # computed (on /clock) before the last reset, from the previous episode's state: applying it would
+                # end the new episode's start-pose hold with a target meant for another pose
+                self.stale_commands += 1
+                if self._stale_log():
+                    self.get_logger().info(f"JointCommand stamped {stamp:.3f} s, before the reset at "
+                                           f"{self._reset_clock_s:.3f} s: ignored ({self.stale_commands} so far)")
+                return
             try:
                 self.core.apply_command(msg.joint_names, msg.position, msg.velocity, msg.kp, msg.kd, msg.effort)
             except CommandError as exc:
@@ -192,7 +205,6 @@ class SimNode(Node):
             self._last_command_clock = self._clock_s
             # the controller's next tick: its command's stamp (sim time, as it runs on /clock) plus one period;
             # an unstamped or implausible stamp counts as computed now
-            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             if not 0.0 < stamp <= self._clock_s + 1e-9:
                 stamp = self._clock_s
             self._next_tick_s = stamp + self.config.lockstep_period_s
@@ -217,6 +229,7 @@ class SimNode(Node):
                 self.get_logger().warning(response.message)
                 return response
             self._last_command_clock = None
+            self._reset_clock_s = self._clock_s
             self._damping = False
             self._last_termination = Termination.NONE
             if self._viewer is not None:

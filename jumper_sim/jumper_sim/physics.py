@@ -363,6 +363,8 @@ class RobotSim:
         termination, reason = Termination.NONE, ""
         touching = [g for g, flag in zip(robot.CONTACT_GROUP_NAMES, self._touch_groups) if flag]
         feet = [leg for leg, flag in zip(robot.LEG_NAMES, self._touch_feet) if flag and leg not in rules.allowed_feet]
+        if self.episode_time_s < rules.allowed_feet_grace_s:
+            feet = []  # still in the grace: the other feet may touch down
         drop = self._start_ground_z - float(pos[2])
         if height < rules.min_base_height_m or up_z < rules.min_up_z:
             termination, reason = Termination.FALL, f"base height {height:.3f} m, up z {up_z:.2f}"

@@ -38,6 +38,9 @@ def _add_stage_parser(sub) -> None:
     p.add_argument("--baseline", choices=("jumper", "scratch", "pretrained", "dense", "dense-pretrained"))
     p.add_argument("--jump-interval", type=int, metavar="M",
                    help="iterations between guide-patch drops (default: the paper's m = 300 scaled by 4096/N)")
+    p.add_argument("--final-patch-decay", type=int, metavar="K",
+                   help="shrink the last guide patch one env step at a time over K iterations instead of dropping "
+                        "it at once (overrides jumpstart.final_patch_decay_iterations)")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar (logs still go to TensorBoard)")
     p.add_argument("--no-video", action="store_true", help="skip the GIF of the finished policy")
     p.add_argument("--out", required=True, type=pathlib.Path, help="run directory")
@@ -51,7 +54,8 @@ def _load_cfg(args, stage: int):
     if cfg.stage != stage:
         raise SystemExit(f"error: {path} is a stage-{cfg.stage} config, not stage {stage}")
     return with_overrides(cfg, n_envs=args.envs, iterations=args.iterations, seed=args.seed, baseline=args.baseline,
-                          jump_interval=getattr(args, "jump_interval", None))
+                          jump_interval=getattr(args, "jump_interval", None),
+                          final_patch_decay=getattr(args, "final_patch_decay", None))
 
 
 def cmd_stage(args) -> int:
@@ -62,7 +66,8 @@ def cmd_stage(args) -> int:
 
     if args.resume and not args.config:
         ckpt = load_checkpoint(args.resume)
-        cfg = with_overrides(train_config_from_dict(ckpt["config"]), iterations=args.iterations)
+        cfg = with_overrides(train_config_from_dict(ckpt["config"]), iterations=args.iterations,
+                             jump_interval=args.jump_interval, final_patch_decay=args.final_patch_decay)
         if args.envs or args.seed is not None:
             raise SystemExit("error: --envs/--seed cannot change on --resume (the saved env state fixes them)")
     else:

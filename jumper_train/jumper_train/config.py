@@ -205,10 +205,12 @@ def train_config_from_dict(data: dict) -> TrainConfig:
 
 def with_overrides(cfg: TrainConfig, *, n_envs: int | None = None, iterations: int | None = None,
                    seed: int | None = None, baseline: str | None = None,
-                   jump_interval: int | None = None) -> TrainConfig:
+                   jump_interval: int | None = None, final_patch_decay: int | None = None) -> TrainConfig:
     env = cfg.env if n_envs is None else dataclasses.replace(cfg.env, n_envs=n_envs)
     js = cfg.jumpstart if jump_interval is None else dataclasses.replace(cfg.jumpstart,
                                                                          interval_iterations=jump_interval)
+    if final_patch_decay is not None:
+        js = dataclasses.replace(js, final_patch_decay_iterations=final_patch_decay)
     return dataclasses.replace(cfg, env=env, iterations=cfg.iterations if iterations is None else iterations,
                                seed=cfg.seed if seed is None else seed, jumpstart=js,
                                baseline=cfg.baseline if baseline is None else baseline)

@@ -1,7 +1,9 @@
 """JumpER's jump-start pieces: the patch schedule and the frozen guide policy (paper Alg. 1, Sec. III-C).
 
 Every episode is a sequence of patches of `patch_len` env steps. The guide acts in the first n_t patches of each
-episode, n_t = max(0, n0 - floor(it / m)), the learner after. The guide is a frozen exported policy with its own
+episode, n_t = max(0, n0 - floor(it / m)), the learner after. Optionally the last patch is not dropped at once but
+shrinks one env step at a time (`final_patch_decay_iterations`), so the learner takes the start of the episode over
+backwards, as in jump-start RL's backward curriculum. The guide is a frozen exported policy with its own
 observation spec (stage 2's learner sees heightmaps, its stage-1 guide does not).
 """
 from __future__ import annotations
@@ -26,16 +28,22 @@ class JumpStartConfig:
     # Iterations between drops, replacing the env-count scaling below: for budgets far below the paper's (on 2
     # CPU cores the scaled m = 2400 iterations at N = 512 is ~1.5 h per drop). None: the paper's rule.
     interval_iterations: int | None = None
+    # None: the paper's staircase, the last patch (n_t 1 -> 0) dropped at once at it = n0 * m. K: from it = (n0-1) * m,
+    # when n_t reaches 1, the guide's window shrinks from patch_len env steps to 0 linearly over K iterations.
+    final_patch_decay_iterations: int | None = None
 
     def __post_init__(self):
         if self.n0_patches < 0 or self.patch_len < 1 or self.m_paper_iterations < 1 or self.n_paper_envs < 1:
             raise ValueError("jumpstart: n0_patches >= 0, patch_len >= 1, m_paper_iterations >= 1, n_paper_envs >= 1")
         if self.interval_iterations is not None and self.interval_iterations < 1:
             raise ValueError("jumpstart.interval_iterations must be >= 1 or null")
+        if self.final_patch_decay_iterations is not None and self.final_patch_decay_iterations < 1:
+            raise ValueError("jumpstart.final_patch_decay_iterations must be >= 1 or null")
 
 
 class JumpStartSchedule:
-    """n_t = max(0, n0 - floor(it / m)).
+    """n_t = max(0, n0 - floor(it / m)), and the guide's window in env steps (n_t * patch_len, or the decaying last
+    patch).
 
     m is scaled with the env count so that the number of env steps between two schedule drops equals the paper's:
     m * N * patch_len = m_paper * N_paper * patch_len  =>  m = m_paper * N_paper / N (rounded, >= 1).
@@ -49,11 +57,22 @@ class JumpStartSchedule:
             self.interval_iterations = max(1, round(cfg.m_paper_iterations * cfg.n_paper_envs / n_envs))
 
     def n_guide_patches(self, iteration: int) -> int:
-        return max(0, self.cfg.n0_patches - math.floor(iteration / self.interval_iterations))
+        """Patches the guide acts in, counting a partly decayed last patch as one."""
+        return math.ceil(self.guide_steps(iteration) / self.cfg.patch_len)
+
+    def guide_steps(self, iteration: int) -> int:
+        """Env steps at the start of each episode in which the guide acts."""
+        cfg, m = self.cfg, self.interval_iterations
+        n_t = max(0, cfg.n0_patches - math.floor(iteration / m))
+        decay = cfg.final_patch_decay_iterations
+        if decay is None or cfg.n0_patches == 0 or n_t > 1:
+            return n_t * cfg.patch_len
+        since = iteration - (cfg.n0_patches - 1) * m  # iterations since n_t reached 1
+        return max(0, cfg.patch_len - math.floor(since * cfg.patch_len / decay))
 
     def guide_mask(self, iteration: int, episode_step: np.ndarray) -> np.ndarray:
-        """(N,) bool: envs whose current step lies in one of the first n_t patches of their episode."""
-        return (np.asarray(episode_step) // self.cfg.patch_len) < self.n_guide_patches(iteration)
+        """(N,) bool: envs whose current step lies in the guide's window at the start of their episode."""
+        return np.asarray(episode_step) < self.guide_steps(iteration)
 
 
 class GuidePolicy:
@@ -148,6 +167,9 @@ class JumpStart:
     def n_guide_patches(self, iteration: int) -> int:
         return self.schedule.n_guide_patches(iteration) if self.guide is not None else 0
 
+    def guide_steps(self, iteration: int) -> int:
+        return self.schedule.guide_steps(iteration) if self.guide is not None else 0
+
     def mix(self, iteration: int, env, learner_actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(executed actions, guide mask (N,) bool) for the env's current step."""
         executed = np.array(learner_actions, dtype=np.float64)
@@ -155,7 +177,7 @@ class JumpStart:
         if self.guide is None:
             return executed, mask
         keeps_history = self.guide.builder.needs_history  # its history must see every step
-        if self.n_guide_patches(iteration) > 0 or keeps_history:
+        if self.guide_steps(iteration) > 0 or keeps_history:
             mask = self.schedule.guide_mask(iteration, env.episode_step)
             if mask.any() or keeps_history:
                 grids = (self.guide.contract.height_grid_body, self.guide.contract.height_grid_foot)

@@ -55,16 +55,17 @@ def plot_history(history: list[dict], path: pathlib.Path) -> pathlib.Path | None
 
     it = np.array([r["iteration"] for r in history])
 
-    def series(key):
-        return np.array([r.get(key, np.nan) for r in history], dtype=float)
+    def series(key, fallback=None):
+        return np.array([r.get(key, r.get(fallback, np.nan)) for r in history], dtype=float)
 
     panels = [("episode/return", "mean episode return"), ("episode/length_s", "episode length (s)"),
               ("curriculum/level", "mean level"), ("episode/success", "success rate"),
-              ("jumpstart/guide_patches", "guide patches n_t"), ("perf/env_steps_per_s", "env-steps/s")]
+              ("jumpstart/guide_window_patches", "guide window (patches)"), ("perf/env_steps_per_s", "env-steps/s")]
     term_keys = sorted({k for r in history for k in r if k.startswith("episode_terms/")})
     fig, axes = plt.subplots(2, 4, figsize=(18, 8))
     for ax, (key, title) in zip(axes.flat, panels):
-        ax.plot(it, series(key))
+        # runs from before the decaying last patch logged whole patches only
+        ax.plot(it, series(key, "jumpstart/guide_patches" if key.startswith("jumpstart/") else None))
         ax.set_title(title)
         ax.set_xlabel("iteration")
     ax = axes.flat[6]

@@ -117,6 +117,7 @@ class Runner:
         """One patch (patch_len steps) of every env with the mixed policy; fills the storage."""
         env, cfg = self.env, self.cfg
         n_guide = self.jumpstart.n_guide_patches(self.iteration)
+        n_guide_steps = self.jumpstart.guide_steps(self.iteration)
         reward_sum = np.zeros(env.n)
         term_sums: dict[str, float] = {}
         episodes: list[dict] = []
@@ -150,6 +151,7 @@ class Runner:
             guide_steps += int(guide_mask.sum())
         stats = {"reward/total": float(reward_sum.mean() / cfg.jumpstart.patch_len),
                  "jumpstart/guide_patches": float(n_guide),
+                 "jumpstart/guide_window_patches": n_guide_steps / cfg.jumpstart.patch_len,
                  "jumpstart/guide_step_fraction": guide_steps / (env.n * cfg.jumpstart.patch_len),
                  "curriculum/level": float(env.curriculum.level.mean())}
         stats.update({f"reward/{k}": v / cfg.jumpstart.patch_len for k, v in term_sums.items()})

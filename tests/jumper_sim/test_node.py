@@ -100,8 +100,10 @@ class Probe:
         assert future.done(), f"no answer from {client.srv_name}"
         return future.result()
 
-    def command(self, names=robot.JOINT_NAMES, q=robot.DEFAULT_JOINT_POS, kp=30.0, kd=1.0, n=12) -> None:
+    def command(self, names=robot.JOINT_NAMES, q=robot.DEFAULT_JOINT_POS, kp=30.0, kd=1.0, n=12,
+                stamp_s: float = 0.0) -> None:
         msg = JointCommand()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(stamp_s), int(round((stamp_s % 1.0) * 1e9))
         msg.joint_names = list(names)
         msg.position = [float(v) for v in q][:n]
         msg.velocity = [0.0] * n
@@ -240,6 +242,10 @@ def test_sim_node_topics_rates_commands_and_services(launcher, probe, repo_root)
     _wait(lambda: any(s.terrain_type == "T1_balancing" and s.level == 2 and s.seed == 5
                       for s in probe.take("/episode_status")), 10.0, "the new episode's status", launcher)
     assert math.isfinite(probe.take("/episode_status")[-1].distance_to_goal)
+    # a command stamped (sim time) before the reset was computed from the old episode: ignored, said once
+    reset_clock = probe.clock()
+    probe.command(stamp_s=max(0.01, reset_clock - 0.5))
+    _wait(lambda: "before the reset" in proc.tail(200), 10.0, "the stale command note", launcher)
     reply = probe.call(probe.reset, ResetSim.Request(terrain_type="T9_lava"))
     assert not reply.success and "unknown terrain kind 'T9_lava'" in reply.message
     before = probe.clock()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from jumper_sim import heightmap, robot, rotations
-from jumper_sim.config import SimConfig, Sim2RealConfig, TerminationConfig
+from jumper_sim.config import ConfigError, SimConfig, Sim2RealConfig, TerminationConfig
 from jumper_sim.physics import CommandError, RobotSim, StartPose, Termination, validate_command
 
 NAMES = list(robot.JOINT_NAMES)
@@ -122,6 +122,21 @@ def test_status_out_of_bounds_time_out_and_disallowed_foot():
     moved[0, 0] += 0.6
     sim.sim.set_state(np.array([0]), moved)
     assert sim.status().termination == Termination.OUT_OF_BOUNDS
+
+
+def test_disallowed_feet_count_only_after_the_grace():
+    rules = TerminationConfig(allowed_feet=("FL",), allowed_feet_grace_s=0.1)
+    sim = RobotSim(SimConfig(termination=rules))
+    sim.step(45)  # 0.09 s standing on four feet: still in the grace
+    assert sim.status().termination == Termination.NONE
+    sim.step(10)
+    status = sim.status()
+    assert status.termination == Termination.FORBIDDEN_CONTACT and "FR" in status.reason and "FL" not in status.reason
+    sim.reset()  # the grace starts again with the episode
+    sim.step(5)
+    assert sim.status().termination == Termination.NONE
+    with pytest.raises(ConfigError, match="allowed_feet_grace_s"):
+        TerminationConfig(allowed_feet_grace_s=-1.0)
 
 
 def test_goal_region_of_the_terrain_ends_the_episode():

@@ -77,3 +77,22 @@ def test_guide_with_other_gains_is_refused(repo_root, tmp_path, stage0_policy, s
     cfg = small_config(repo_root, 1, physics={"timestep_s": 0.004, "decimation": 5, "kp": 20.0, "kd": 0.5})
     with pytest.raises(ValueError, match="PD gains"):
         Runner(cfg, tmp_path, guide=stage0_policy, progress=False)
+
+
+def test_final_patch_decays_one_step_at_a_time_from_when_n_t_reaches_one():
+    cfg = JumpStartConfig(n0_patches=3, patch_len=25, interval_iterations=100, final_patch_decay_iterations=50)
+    s = JumpStartSchedule(cfg, n_envs=512)
+    # the staircase until n_t = 1 (it 200), then 25 -> 0 steps over 50 iterations: one step per 2 iterations
+    assert [s.guide_steps(it) for it in (0, 99, 100, 199, 200, 201, 202, 225, 248, 249, 250, 10**6)] == \
+        [75, 75, 50, 50, 25, 25, 24, 13, 1, 1, 0, 0]
+    assert [s.n_guide_patches(it) for it in (199, 200, 225, 249, 250)] == [2, 1, 1, 1, 0]
+    steps = np.arange(30)
+    assert s.guide_mask(225, steps).tolist() == [True] * 13 + [False] * 17
+    # without the option the last patch goes at once, at n0 * m
+    plain = JumpStartSchedule(dataclasses.replace(cfg, final_patch_decay_iterations=None), n_envs=512)
+    assert [plain.guide_steps(it) for it in (249, 299, 300)] == [25, 25, 0]
+
+
+def test_final_patch_decay_rejects_non_positive_iterations():
+    with pytest.raises(ValueError, match="final_patch_decay_iterations"):
+        JumpStartConfig(final_patch_decay_iterations=0)
