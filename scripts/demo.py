@@ -51,10 +51,24 @@ def find_policy(explicit: str | None) -> Path:
     raise SystemExit(f"demo: no exported policy under {root} (train one: jumper-train stage 0 --out runs/stage0)")
 
 
-def policy_stage(path: Path) -> int:
+def policy_stage(path: Path) -> tuple[int, str]:
+    """(stage, designated stance leg) from the contract inside the ONNX."""
     from jumper_policy.contract import read_from_onnx
 
-    return int(read_from_onnx(path).stage)
+    contract = read_from_onnx(path)
+    return int(contract.stage), str(contract.stance_leg)
+
+
+# The trainer's monopedal rule from stage 1 on (config/train/stage1..3.yaml, non_stance_foot_contact): any foot but
+# the stance foot ends the episode after a grace of 150 steps x 0.02 s from the standing start.
+TRAINER_GRACE_S = 3.0
+
+
+def monopedal_grace_s() -> float:
+    """The sim's grace in the ROS loop: the controller stands for stand_duration_s before the policy starts."""
+    from jumper_policy.config import load_config
+
+    return load_config(REPO / "config" / "controller.yaml").stand_duration_s + TRAINER_GRACE_S
 
 
 @dataclass
@@ -216,12 +230,18 @@ def main(argv=None) -> int:
                         help="offscreen video: auto = when an EGL display is available")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit in s")
+    parser.add_argument("--monopedal-grace", type=float, default=None, metavar="S",
+                        help="stage >= 1: only the stance foot may touch the ground once the episode is S sim "
+                             "seconds old (default: the controller's stand_duration_s + the trainer's "
+                             f"{TRAINER_GRACE_S:g} s grace); negative: no monopedal rule")
     parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="extra sim_node parameter, e.g. sim.physics.timestep_s:=0.004 (repeatable)")
     args = parser.parse_args(argv)
 
     policy = find_policy(args.policy)
-    stage = policy_stage(policy)
+    stage, stance_leg = policy_stage(policy)
+    if args.monopedal_grace is None:
+        args.monopedal_grace = monopedal_grace_s()
     terrain, level = DEFAULT_COURSE.get(stage, ("plane", 0))
     terrain = args.terrain or terrain
     level = level if args.level is None else args.level
@@ -232,6 +252,9 @@ def main(argv=None) -> int:
     want_video = args.video == "on" or (args.video == "auto" and _egl_available())
     print(f"demo: policy {policy} (stage {stage}) on {terrain} level {level} seed {args.seed}, "
           f"{args.duration:.0f} s, ROS_DOMAIN_ID {domain_id}, output {out}/", flush=True)
+    if stage >= 1 and args.monopedal_grace >= 0.0:
+        print(f"demo: monopedal rule: any foot but {stance_leg} ends the episode after {args.monopedal_grace:g} s",
+              flush=True)
 
     trace = Trace()
     stop = threading.Event()
@@ -254,6 +277,10 @@ def main(argv=None) -> int:
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
                       "episode_status_rate_hz": 50.0, "start_paused": True}
+        monopedal = stage >= 1 and args.monopedal_grace >= 0.0
+        if monopedal:
+            sim_params.update({"sim.termination.allowed_feet": [stance_leg],
+                               "sim.termination.allowed_feet_grace_s": args.monopedal_grace})
         for item in args.sim_param:
             name, sep, value = item.partition(":=")
             if not sep:
@@ -301,6 +328,8 @@ def main(argv=None) -> int:
         "policy": str(policy), "stage": stage, "terrain": terrain, "level": level, "seed": args.seed,
         "sim_time_s": round(trace.sim_time, 3), "wall_time_s": round(time.monotonic() - wall_start, 1),
         "goal_reached": reached, "falls": falls,
+        "monopedal_rule": (f"{stance_leg} only after {args.monopedal_grace:g} s"
+                           if stage >= 1 and args.monopedal_grace >= 0.0 else "none"),
         "termination": TERMINATION_NAMES.get(trace.terminations[-1][1]) if trace.terminations else "none",
         "final_distance_to_goal_m": None if math.isnan(trace.distance_to_goal) else round(trace.distance_to_goal, 3),
         "modes_seen": [MODE_NAMES.get(m, str(m)) for m in trace.mode], "safety_trips": trace.trips,
