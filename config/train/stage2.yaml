@@ -50,7 +50,9 @@ env:
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
     - {name: lin_vel_z_l2, weight: -0.5}
     - {name: ang_vel_xy_l2, weight: -0.05}
-    - {name: orientation_l2, weight: -1.0, params: {gravity_target: [1.0, 0.0, 0.0]}}
+    # -0.25, not Table I's -1.0, as stage 1 (its config says why: with -1.0 here and on non_stance_contact_count,
+    # falling at once paid better than standing once the guide left)
+    - {name: orientation_l2, weight: -0.25, params: {gravity_target: [1.0, 0.0, 0.0]}}
     # smoothness and contact (Table I)
     - {name: joint_torques_l2, weight: -1.0e-5}
     - {name: action_rate_l2, weight: -0.01}
@@ -60,18 +62,16 @@ env:
     - {name: joint_deviation_l2, weight: -0.01}
     - {name: collision_count, weight: -10.0}
     # "penalties for ground contacts involving more than one foot" (Sec. III-B): also during the grace period
-    - {name: non_stance_contact_count, weight: -1.0}
+    - {name: non_stance_contact_count, weight: -0.25}
     - {name: stumble, weight: -1.0}
     - {name: feet_edge, weight: -1.0}
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
     - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
-    # Monopedal rule: any foot but FL ends the episode, after a 100-step (2 s) grace period. Episodes start
-    # standing on four feet; the paper's guide window (n0 = 2 patches of 25 steps = 1 s) "covers the stand-up
-    # phase" and ends in the two-front-feet handstand, so the learner needs time of its own to shift onto FL and
-    # lift FR: 1 s more (non_stance_contact_count penalises the extra feet meanwhile). Once the guide is scheduled
-    # out, the same 2 s cover the learner's own stand-up.
-    - {name: non_stance_foot_contact, params: {grace_steps: 100}}
+    # Monopedal rule: any foot but FL ends the episode after a 150-step (3 s) grace, as in stage 1: episodes start
+    # standing on four feet, the guide window (n0 = 4 patches = 2 s) covers the stand-up, and the learner needs
+    # time of its own to settle onto FL. Once the guide is scheduled out, the same 3 s cover its own stand-up.
+    - {name: non_stance_foot_contact, params: {grace_steps: 150}}
 # bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
 # iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
@@ -82,9 +82,12 @@ ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_co
 network: {actor_hidden: [256, 128, 64], critic_hidden: [256, 128, 64], activation: elu, init_noise_std: 1.0}
 jumpstart:
   patch_len: 25          # env steps per patch (paper: 25) = steps per env per PPO iteration
-  n0_patches: 2          # paper: the guide owns the first 2 patches of every episode at first
+  # paper: n0 = 2 patches (1 s) cover its prior's stand-up; ours takes ~1.5 s (stage 1's config): 4 patches (2 s)
+  n0_patches: 4
   # n_t = max(0, n0 - floor(it / m)). The paper's m = 300 iterations is at IsaacLab's 4096 envs. We keep the
   # env-steps between two schedule drops equal to the paper's: m = m_paper * N_paper / N (2400 iterations at
   # N = 512). Edit m_paper_iterations to drop faster on a short budget.
   m_paper_iterations: 300
   n_paper_envs: 4096
+  # the last patch shrinks one env step at a time over K iterations instead of going at once (stage 1's config)
+  final_patch_decay_iterations: 1600
