@@ -38,7 +38,7 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
-from jumper_sim import robot, rotations  # noqa: E402
+from jumper_sim import robot  # noqa: E402
 from jumper_sim.config import ConfigError, SimNodeConfig, flatten, from_mapping, unflatten  # noqa: E402
 from jumper_sim.physics import CommandError, RobotSim, StartPose, Termination  # noqa: E402
 
@@ -457,12 +457,7 @@ class SimNode(Node):
     def _publish_heightmaps(self, stamp: Time) -> None:
         specs = self._heightmap_config
         body, foot = self.core.heightmaps(specs.body, specs.foot)
-        base = self.core.base_state()
-        yaw = float(rotations.heading_yaw(base["quat_wxyz"]))
-        foot_xy = self.core.sim.foot_pos_w[0, robot.leg_index(self.config.sim.termination.stance_leg), :2]
-        delta = foot_xy - base["pos_w"][:2]
-        # the foot grid's centre in the yaw-aligned base frame: R(-yaw) (foot - base)
-        foot_local = (np.cos(yaw) * delta[0] + np.sin(yaw) * delta[1], -np.sin(yaw) * delta[0] + np.cos(yaw) * delta[1])
+        foot_local = self.core.foot_grid_centre()
         for publisher, region, spec, values, centre in (
                 (self.height_body_pub, HeightMap.REGION_BODY, specs.body, body, (0.0, 0.0)),
                 (self.height_foot_pub, HeightMap.REGION_FOOT, specs.foot, foot, foot_local)):

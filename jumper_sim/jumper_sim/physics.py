@@ -345,6 +345,14 @@ class RobotSim:
                 out.append(heightmap.sample_grid_relative(self._terrain.height_field, centre, yaw, base_z, spec)[0])
         return out[0], out[1]
 
+    def foot_grid_centre(self) -> tuple[float, float]:
+        """Centre of the foot heightmap (the stance foot) in the yaw-aligned base frame: R(-yaw) (foot - base), the
+        foot HeightMap message's origin before its grid offset."""
+        sim = self.sim
+        yaw = float(rotations.heading_yaw(sim.base_quat_wxyz[0]))
+        dx, dy = sim.foot_pos_w[0, robot.leg_index(self.config.termination.stance_leg), :2] - sim.base_pos_w[0, :2]
+        return (math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy)
+
     def _distance_to_goal(self) -> float:
         if self._terrain is None:
             return math.nan

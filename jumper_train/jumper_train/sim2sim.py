@@ -267,12 +267,7 @@ class Sim2Sim:
     def _publish_heightmaps(self, core: ControllerCore, t: float) -> None:
         specs = self.heightmap_config
         body, foot = self.sim.heightmaps(specs.body, specs.foot)
-        base = self.sim.base_state()
-        yaw = float(rotations.heading_yaw(base["quat_wxyz"]))
-        stance = robot.leg_index(self.node_config.sim.termination.stance_leg)
-        dx, dy = self.sim.sim.foot_pos_w[0, stance, :2] - base["pos_w"][:2]
-        # the foot grid's centre in the yaw-aligned base frame, R(-yaw) (foot - base), as sim_node's message origin
-        foot_centre = (math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy)
+        foot_centre = self.sim.foot_grid_centre()  # as sim_node's message origin
         for region, spec, values, centre in (("height_body", specs.body, body, (0.0, 0.0)),
                                              ("height_foot", specs.foot, foot, foot_centre)):
             origin = (centre[0] + spec.offset_x_m, centre[1] + spec.offset_y_m)

@@ -188,6 +188,13 @@ def test_start_height_is_above_the_terrain_and_heightmaps_follow_the_terrain():
     expected = sim.terrain.height_field.sample(points) - base["pos_w"][2]
     np.testing.assert_allclose(body, expected, atol=1e-6)
     assert body.shape == (187,) and foot.shape == (25,) and np.ptp(body) > 0.02
+    # the foot grid's centre in the yaw frame, mapped back to the world, is the stance foot the foot grid samples
+    cx, cy = sim.foot_grid_centre()
+    c, s = np.cos(yaw[0]), np.sin(yaw[0])
+    foot_xy = base["pos_w"][:2] + np.array([c * cx - s * cy, s * cx + c * cy])
+    np.testing.assert_allclose(foot_xy, sim.sim.foot_pos_w[0, robot.leg_index("FL"), :2], atol=1e-9)
+    points = heightmap.grid_points_world(foot_xy[None], yaw, foot_spec)[0]
+    np.testing.assert_allclose(foot, sim.terrain.height_field.sample(points) - base["pos_w"][2], atol=1e-6)
 
 
 def test_action_latency_delays_commands():
