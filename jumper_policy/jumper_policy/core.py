@@ -135,6 +135,7 @@ class ControllerCore:
         self.needed = ["joint_states", "imu"]  # inputs the policy reads; heightmaps and odometry added per contract
         self._last_now = float("-inf")
         self._episode_rx_s: float | None = None  # when the current episode index arrived (controller clock)
+        self._episode_start_stamp_s: float | None = None  # the simulator's reset time in its own stamps (sim time)
         self.policy_path = None if policy_path is None else pathlib.Path(policy_path)
         self._load_policy()
 
@@ -177,7 +178,16 @@ class ControllerCore:
         self.last_rejection = f"{source}: {exc}"
         return self.last_rejection
 
-    def on_joint_state(self, names, position, velocity, now_s: float) -> str | None:
+    def _before_episode(self, stamp_s: float | None) -> bool:
+        """A message stamped (sim time) at or before the current episode's reset: it describes the old episode."""
+        start = self._episode_start_stamp_s
+        return stamp_s is not None and start is not None and 0.0 < stamp_s <= start + 1e-6
+
+    def on_joint_state(self, names, position, velocity, now_s: float, stamp_s: float | None = None) -> str | None:
+        """stamp_s: the message's header stamp (s), to recognise a pre-reset state delivered after the new episode's
+        EpisodeStatus (dropped, see on_episode); None: not checked."""
+        if self._before_episode(stamp_s):
+            return None
         try:
             q, dq = self.mapper.map(names, position, velocity)
         except InputRejected as exc:
@@ -186,7 +196,9 @@ class ControllerCore:
         self.latest.rx_s["joint_states"] = now_s
         return None
 
-    def on_imu(self, quat_xyzw, ang_vel, now_s: float) -> str | None:
+    def on_imu(self, quat_xyzw, ang_vel, now_s: float, stamp_s: float | None = None) -> str | None:
+        if self._before_episode(stamp_s):
+            return None
         try:
             q = imu_quaternion_wxyz(*quat_xyzw, tolerance=self.config.supervisor.quat_norm_tolerance)
             w = finite_vector(ang_vel, 3, "IMU angular velocity")
@@ -255,7 +267,7 @@ class ControllerCore:
         trip = self.supervisor.record(self.supervisor.trigger_estop(source))
         return self.modes.trip(str(trip), now_s).message
 
-    def on_episode(self, episode_index: int, now_s: float) -> str | None:
+    def on_episode(self, episode_index: int, now_s: float, started_at_s: float | None = None) -> str | None:
         """A new simulator episode: the robot was moved, so go back through STAND (and re-arm if configured).
 
         Everything measured so far describes the robot before the reset (typically fallen), so it is all dropped:
@@ -271,7 +283,9 @@ class ControllerCore:
           joint state received from now on; otherwise still latched, damping commands as before.
         - PASSIVE: nothing is sent until the next joint state (then damping, or with autostart STAND from it).
         The EpisodeStatus can come before or after the first post-reset JointState; one that came before it is
-        dropped as well, which costs one joint-state period, never a stand-up from the old pose.
+        dropped as well, which costs one joint-state period, never a stand-up from the old pose. A pre-reset
+        JointState or IMU message delivered after it is recognised by its stamp when started_at_s (the episode's
+        start in the simulator's stamps: EpisodeStatus stamp - sim_time) is given, and dropped too.
         """
         previous, episode = self.latest.episode_index, int(episode_index)
         if previous is None or previous == episode:
@@ -280,6 +294,7 @@ class ControllerCore:
         self.latest = _Latest(velocity_command=self.latest.velocity_command, goal_xy_w=self.latest.goal_xy_w,
                               episode_index=episode)
         self._episode_rx_s = now_s
+        self._episode_start_stamp_s = started_at_s
         if self.modes.mode == Mode.DAMPING and self.config.rearm_on_new_episode and not self.supervisor.estop_latched:
             return self.modes.reset(now_s).message
         if self.modes.mode in (Mode.STAND, Mode.POLICY):

@@ -82,6 +82,10 @@ def _policy_id(path: pathlib.Path | None, core: ControllerCore) -> str:
         return f"{path.parent.name}/{path.name}@{c.provenance.config_hash}:{c.provenance.iteration}"
 
 
+def _seconds(stamp) -> float:
+    """A builtin_interfaces/Time in seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
 class ControllerNode(Node):
     def __init__(self, start_loop: bool = True, **node_kwargs) -> None:
         """start_loop=False leaves the ticking to the caller (the benchmark times _tick() itself)."""
@@ -173,14 +177,16 @@ class ControllerNode(Node):
     @_guarded
     def _on_joint_state(self, msg: JointState) -> None:
         with self._lock:
-            reason = self.core.on_joint_state(msg.name, msg.position, msg.velocity, self._now_s())
+            reason = self.core.on_joint_state(msg.name, msg.position, msg.velocity, self._now_s(),
+                                              stamp_s=_seconds(msg.header.stamp))
         self._log_rejection("joint_states", reason)
 
     @_guarded
     def _on_imu(self, msg: Imu) -> None:
         o, w = msg.orientation, msg.angular_velocity
         with self._lock:
-            reason = self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), self._now_s())
+            reason = self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), self._now_s(),
+                                      stamp_s=_seconds(msg.header.stamp))
         self._log_rejection("imu", reason)
 
     @_guarded
@@ -221,7 +227,8 @@ class ControllerNode(Node):
     @_guarded
     def _on_episode(self, msg: EpisodeStatus) -> None:
         with self._lock:
-            result = self.core.on_episode(msg.episode_index, self._now_s())
+            result = self.core.on_episode(msg.episode_index, self._now_s(),
+                                          started_at_s=_seconds(msg.header.stamp) - msg.sim_time)
         if result:
             self.get_logger().info(f"episode {msg.episode_index}: {result}")
 

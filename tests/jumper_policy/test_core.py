@@ -31,11 +31,11 @@ class Robot:
         self.foot = np.linspace(-0.35, -0.25, contract.height_grid_foot.n_points)
         self.grids = (contract.height_grid_body, contract.height_grid_foot)
 
-    def publish(self, now_s: float, imu: bool = True, heights: bool = True) -> None:
+    def publish(self, now_s: float, imu: bool = True, heights: bool = True, stamp_s: float | None = None) -> None:
         order = [self.core.config.robot.joint_names.index(n) for n in self.names]
-        assert self.core.on_joint_state(self.names, self.q[order], self.dq[order], now_s) is None
+        assert self.core.on_joint_state(self.names, self.q[order], self.dq[order], now_s, stamp_s=stamp_s) is None
         if imu:
-            assert self.core.on_imu(self.quat_xyzw, (0.1, -0.2, 0.3), now_s) is None
+            assert self.core.on_imu(self.quat_xyzw, (0.1, -0.2, 0.3), now_s, stamp_s=stamp_s) is None
         if heights:
             for region, values, g in (("height_body", self.body, self.grids[0]), ("height_foot", self.foot, self.grids[1])):
                 assert self.core.on_heightmap(region, g.rows, g.cols, g.resolution_m, (g.offset_x_m, g.offset_y_m),
@@ -286,6 +286,25 @@ def test_rearm_after_a_fall_stands_from_the_post_reset_pose(setup, order):
         assert r.command is None and r.mode == Mode.PASSIVE
         t += PERIOD
     _stand_targets_from(core, robot, t, HOME_Q)
+
+
+def test_a_pre_reset_joint_state_delivered_after_the_new_episode_is_recognised_by_its_stamp(setup):
+    """The simulator reset at sim time 5.0; a JointState it published before (the fallen pose, stamped 4.998) reaches
+    the controller after the EpisodeStatus of the new episode: STAND must not start from it."""
+    core, robot = setup
+    core.config = dataclasses.replace(core.config, rearm_on_new_episode=True)
+    core.on_episode(0, 0.0, started_at_s=0.0)
+    run(core, robot, 0.0, 12)
+    robot.q, robot.quat_xyzw = FALLEN_Q, (1.0, 0.0, 0.0, 0.0)
+    assert run(core, robot, 0.24, 1)[0].mode == Mode.DAMPING
+    assert core.on_episode(1, 0.255, started_at_s=5.0) == "damping -> passive (reset)"
+    robot.publish(0.256, stamp_s=4.998)  # late, pre-reset: dropped
+    r = core.tick(0.26)
+    assert r.command is None and r.mode == Mode.PASSIVE, "a pre-reset state counted as post-reset"
+    robot.q, robot.quat_xyzw = HOME_Q, (0.0, 0.0, 0.0, 1.0)
+    robot.publish(0.265, stamp_s=5.002)  # the first post-reset state
+    r = core.tick(0.27)
+    assert r.mode == Mode.STAND and np.allclose(r.command.position, HOME_Q, atol=1e-9)
 
 
 @pytest.mark.parametrize("from_mode", [Mode.STAND, Mode.POLICY], ids=lambda m: m.label)
