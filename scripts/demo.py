@@ -62,6 +62,8 @@ def policy_stage(path: Path) -> tuple[int, str]:
 # The trainer's monopedal rule from stage 1 on (config/train/stage1..3.yaml, non_stance_foot_contact): any foot but
 # the stance foot ends the episode after a grace of 150 steps x 0.02 s from the standing start.
 TRAINER_GRACE_S = 3.0
+# T2 upward hopping: a forward command inside the stage-1 training range (lin_vel_x_mps [-0.5, 0.5])
+T2_DEFAULT_CMD_VEL = (0.3, 0.0, 0.0)
 
 
 def monopedal_grace_s() -> float:
@@ -76,6 +78,7 @@ class Trace:
     """What the monitor saw, in sim time."""
 
     t: list[float] = field(default_factory=list)
+    base_xy: list[tuple[float, float]] = field(default_factory=list)
     base_z: list[float] = field(default_factory=list)
     pitch_deg: list[float] = field(default_factory=list)
     mode_t: list[float] = field(default_factory=list)
@@ -107,13 +110,15 @@ GATE_PUBLISHERS = ("/controller_status", "/odom", "/episode_status")
 
 
 def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threading.Event,
-            running: threading.Event) -> None:
-    """Collects the trace; unpauses the (start_paused) sim once every node sees what it needs (sets running)."""
+            running: threading.Event, cmd_vel: tuple[float, float, float] | None = None) -> None:
+    """Collects the trace; unpauses the (start_paused) sim once every node sees what it needs (sets running);
+    with cmd_vel, publishes that velocity command (geometry_msgs/Twist on /cmd_vel) every 0.5 s."""
     os.environ["ROS_DOMAIN_ID"] = str(domain_id)
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data
 
+    from geometry_msgs.msg import Twist
     from jumper_msgs.msg import ControllerStatus, EpisodeStatus
     from nav_msgs.msg import Odometry
 
@@ -125,6 +130,7 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         q = msg.pose.pose.orientation
         trace.t.append(t)
+        trace.base_xy.append((msg.pose.pose.position.x, msg.pose.pose.position.y))
         trace.base_z.append(msg.pose.pose.position.z)
         trace.pitch_deg.append(_pitch_deg(q.x, q.y, q.z, q.w))
 
@@ -156,23 +162,35 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
     from std_srvs.srv import SetBool
 
     pause = node.create_client(SetBool, "/sim/pause")
+    twist_pub, twist = None, None
+    gate = GATE_SUBSCRIPTIONS
+    if cmd_vel is not None:
+        twist_pub, twist = node.create_publisher(Twist, "/cmd_vel", 10), Twist()
+        twist.linear.x, twist.linear.y, twist.angular.z = cmd_vel
+        gate = gate + (("controller", "/cmd_vel"),)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     ready.set()
 
     def discovered() -> bool:
         subscribed = all(any(i.node_name == name for i in node.get_subscriptions_info_by_topic(topic))
-                         for name, topic in GATE_SUBSCRIPTIONS)
+                         for name, topic in gate)
         return (subscribed and all(node.count_publishers(t) > 0 for t in GATE_PUBLISHERS)
                 and pause.service_is_ready())
 
-    request = None
+    request, last_twist = None, -math.inf
     try:
         while not stop.is_set() and context.ok():
             executor.spin_once(timeout_sec=0.05)
             if request is None and discovered():
                 time.sleep(0.2)  # the graph is known here; give the pairwise matches a moment more
+                if twist_pub is not None:
+                    twist_pub.publish(twist)  # before the sim runs: the policy starts with its command
+                    last_twist = time.monotonic()
                 request = pause.call_async(SetBool.Request(data=False))
+            if twist_pub is not None and request is not None and time.monotonic() - last_twist > 0.5:
+                twist_pub.publish(twist)
+                last_twist = time.monotonic()
             if request is not None and request.done() and not running.is_set():
                 running.set()
     finally:
@@ -230,6 +248,9 @@ def main(argv=None) -> int:
                         help="offscreen video: auto = when an EGL display is available")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID (default: from the pid)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit in s")
+    parser.add_argument("--cmd-vel", metavar="VX,VY,WZ",
+                        help="velocity command for velocity policies (m/s, m/s, rad/s), sent on /cmd_vel "
+                             f"(default: {','.join(map(str, T2_DEFAULT_CMD_VEL))} on T2_hopping, none elsewhere)")
     parser.add_argument("--monopedal-grace", type=float, default=None, metavar="S",
                         help="stage >= 1: only the stance foot may touch the ground once the episode is S sim "
                              "seconds old (default: the controller's stand_duration_s + the trainer's "
@@ -245,16 +266,28 @@ def main(argv=None) -> int:
     terrain, level = DEFAULT_COURSE.get(stage, ("plane", 0))
     terrain = args.terrain or terrain
     level = level if args.level is None else args.level
+    cmd_vel = T2_DEFAULT_CMD_VEL if args.cmd_vel is None and terrain == "T2_hopping" else None
+    if args.cmd_vel is not None:
+        try:
+            cmd_vel = tuple(float(v) for v in args.cmd_vel.split(","))
+        except ValueError:
+            cmd_vel = ()
+        if len(cmd_vel) != 3 or not all(math.isfinite(v) for v in cmd_vel):
+            raise SystemExit(f"demo: --cmd-vel {args.cmd_vel!r}: expected three numbers VX,VY,WZ")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     domain_id = args.domain_id if args.domain_id is not None else 100 + os.getpid() % 100
     video = out / "demo.gif"
+    for stale in (video, out / "demo_frames.png"):  # an earlier run's, not to be listed as this run's
+        stale.unlink(missing_ok=True)
     want_video = args.video == "on" or (args.video == "auto" and _egl_available())
     print(f"demo: policy {policy} (stage {stage}) on {terrain} level {level} seed {args.seed}, "
           f"{args.duration:.0f} s, ROS_DOMAIN_ID {domain_id}, output {out}/", flush=True)
     if stage >= 1 and args.monopedal_grace >= 0.0:
         print(f"demo: monopedal rule: any foot but {stance_leg} ends the episode after {args.monopedal_grace:g} s",
               flush=True)
+    if cmd_vel is not None:
+        print(f"demo: velocity command {cmd_vel} on /cmd_vel", flush=True)
 
     trace = Trace()
     stop = threading.Event()
@@ -272,7 +305,7 @@ def main(argv=None) -> int:
     try:
         # the monitor first, so that discovery is done before the nodes publish their first messages
         ready, running = threading.Event(), threading.Event()
-        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready, running), daemon=True)
+        mon = threading.Thread(target=monitor, args=(domain_id, trace, stop, ready, running, cmd_vel), daemon=True)
         mon.start()
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
@@ -328,6 +361,8 @@ def main(argv=None) -> int:
         "policy": str(policy), "stage": stage, "terrain": terrain, "level": level, "seed": args.seed,
         "sim_time_s": round(trace.sim_time, 3), "wall_time_s": round(time.monotonic() - wall_start, 1),
         "goal_reached": reached, "falls": falls,
+        "cmd_vel": list(cmd_vel) if cmd_vel is not None else None,
+        "base_travel_m": (round(math.dist(trace.base_xy[0], trace.base_xy[-1]), 3) if trace.base_xy else None),
         "monopedal_rule": (f"{stance_leg} only after {args.monopedal_grace:g} s"
                            if stage >= 1 and args.monopedal_grace >= 0.0 else "none"),
         "termination": TERMINATION_NAMES.get(trace.terminations[-1][1]) if trace.terminations else "none",
