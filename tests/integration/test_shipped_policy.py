@@ -2,7 +2,8 @@
 
 On the course `make demo` shows that stage on (scripts/demo.py DEFAULT_COURSE), lockstep sim, controller on sim
 time with autostart: once in POLICY, for STAYS_UP_S of sim time, the sim reports no fall, forbidden contact or
-out-of-bounds and the controller no safety trip. Skipped while no policy is shipped. JUMPER_CANDIDATE_POLICY=path
+out-of-bounds and the controller no safety trip. From stage 1 on under the demo's monopedal rule: any foot but the
+stance foot is a forbidden contact once the controller's STAND and the trainer's grace are over. Skipped while no policy is shipped. JUMPER_CANDIDATE_POLICY=path
 checks that file instead (a candidate before it is copied to models/policies/).
 """
 
@@ -31,13 +32,13 @@ def policy_under_test() -> pathlib.Path:
     return path
 
 
-def _one_start(policy, terrain: str, level: int, period_s: float, log_dir) -> list[str]:
+def _one_start(policy, terrain: str, level: int, period_s: float, log_dir, sim_rules: dict) -> list[str]:
     """One closed-loop start; the problems seen (empty: it stayed up in POLICY for STAYS_UP_S)."""
     lease = H.lease_domain()
     stack = H.Stack(lease.domain_id, log_dir)
     try:
         stack.start_closed_loop(policy, dict(clock_mode="lockstep", terrain=terrain, level=level,
-                                             lockstep_period_s=period_s),
+                                             lockstep_period_s=period_s, **sim_rules),
                                 dict(autostart=True, use_sim_time=True))
         stack.wait_mode(H.POLICY, 120.0)
         t0 = stack.sim_time()
@@ -59,16 +60,20 @@ def _one_start(policy, terrain: str, level: int, period_s: float, log_dir) -> li
 def test_the_shipped_policy_stays_up_in_policy_mode(ros_env, policy_under_test, tmp_path):
     """Up to START_ATTEMPTS fresh starts, one must stay up: a known intermittent failure (about 1 start in 5 here,
     right at the STAND -> POLICY hand-over or in STAND itself, see the issue notes) is reported, not hidden."""
-    from demo import DEFAULT_COURSE  # the course the demo shows this stage on
+    from demo import DEFAULT_COURSE, monopedal_grace_s  # the course and the rules the demo shows this stage with
 
     from jumper_policy.contract import read_from_onnx
 
     contract = read_from_onnx(policy_under_test)
     terrain, level = DEFAULT_COURSE.get(contract.stage, ("plane", 0))
+    sim_rules = {}
+    if contract.stage >= 1:
+        sim_rules = {"sim.termination.allowed_feet": [contract.stance_leg],
+                     "sim.termination.allowed_feet_grace_s": monopedal_grace_s()}
     failed_starts = []
     for attempt in range(START_ATTEMPTS):
         problems = _one_start(policy_under_test, terrain, level, contract.control_period_s,
-                              tmp_path / f"logs{attempt}")
+                              tmp_path / f"logs{attempt}", sim_rules)
         if not problems:
             if failed_starts:
                 print(f"{policy_under_test}: stayed up on start {attempt + 1}; failed starts: {failed_starts}")
