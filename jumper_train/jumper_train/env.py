@@ -41,6 +41,16 @@ def _grid(cfg: GridConfig | None) -> GridSpec | None:
     return None if cfg is None else GridSpec(cfg.rows, cfg.cols, cfg.resolution_m, cfg.offset_x_m, cfg.offset_y_m)
 
 
+def progress_along_command(vel_h_xy: np.ndarray, cmd_xy: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of a velocity episode's progress: (distance made good along the commanded direction, commanded
+    distance), both in the heading frame the command lives in; (N, 2) inputs, (N,) outputs. Velocity success
+    compares their sums rather than the straight-line displacement from the start, which a yaw-rate command makes
+    meaningless (0.5 rad/s over 10 s turns the path through a 5 rad arc, whose chord is 0.24 of its length)."""
+    speed = np.linalg.norm(cmd_xy, axis=1)
+    along = np.sum(vel_h_xy * cmd_xy, axis=1) / np.maximum(speed, 1e-9)
+    return along * dt, speed * dt
+
+
 @dataclasses.dataclass
 class StepResult:
     obs: np.ndarray               # (N, D) after resets
@@ -127,8 +137,8 @@ class JumperEnv:
         self.episode_sums = {name: np.zeros(self.n) for name in self.rewards.names}
         self.episode_return = np.zeros(self.n)
         self.metric_sums = {k: np.zeros(self.n) for k in ("rear_air", "front_air", "base_contact", "mono_contact",
-                                                          "mono_steps", "track_vel", "distance", "hold_steps",
-                                                          "hold_ok")}
+                                                          "mono_steps", "track_vel", "progress_m", "commanded_m",
+                                                          "hold_steps", "hold_ok")}
         self.initial_episode_step = np.zeros(self.n, dtype=np.int64)
 
     # ----------------------------------------------------------------------------------------------- set-up
@@ -412,7 +422,9 @@ class JumperEnv:
         pitched = s.body_x_w[:, 2] <= -np.sin(np.radians(mc.hold_min_pitch_deg))
         m["hold_steps"] += in_window
         m["hold_ok"] += in_window & pitched & np.all(air[:, REAR_FEET], axis=1)
-        m["distance"] = np.linalg.norm(s.base_pos_w[:, :2] - self.origin_w[:, :2], axis=1)
+        along, commanded = progress_along_command(s.base_lin_vel_h[:, :2], s.command[:, :2], self.dt)
+        m["progress_m"] += along
+        m["commanded_m"] += commanded
 
     def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState,
                          term_hits: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -426,8 +438,9 @@ class JumperEnv:
         if self.stage == 0:
             success = held  # the handstand prior: reached and held over the last hold_window_s
         elif self.cfg.commands.type == "velocity":
-            commanded = np.linalg.norm(self.command[ids, :2], axis=1) * steps * self.dt
-            progressed = self.metric_sums["distance"][ids] >= mc.min_progress_fraction * commanded
+            # (a checkpoint from before these sums resumes with them at 0: its running episodes count from then)
+            progressed = self.metric_sums["progress_m"][ids] >= mc.min_progress_fraction * self.metric_sums[
+                "commanded_m"][ids]
             success = time_out[ids] & progressed
         else:
             success = succeeded[ids]
@@ -447,6 +460,7 @@ class JumperEnv:
                 "P_base": float(m["base_contact"][i] / steps[k]),
                 "P_mono": float(m["mono_contact"][i] / max(m["mono_steps"][i], 1.0)),
                 "T_vel": float(m["track_vel"][i] / steps[k]), "T_reach": float(reach[k]),
+                "progress_m": float(m["progress_m"][i]), "commanded_m": float(m["commanded_m"][i]),
                 "H_hold": float(m["hold_ok"][i] / max(m["hold_steps"][i], 1.0)), "handstand_held": bool(held[k]),
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
                 "ended_by": [name for name, hit in term_hits.items() if hit[i]],

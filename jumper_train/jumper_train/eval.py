@@ -21,8 +21,10 @@ Metrics, all normalised to [0, 1] (paper Table II notes) except level and succes
            is held: both rear feet off the ground and the body x axis >= metrics.hold_min_pitch_deg (45 deg: closer
            to vertical than to horizontal) below the horizon.
   level    the terrain level evaluated (0-9).
-  success  % of episodes that ended without a failure termination and, for velocity stages, covered at least
-           metrics.min_progress_fraction of the commanded distance (goal stages: reached the goal region; stage 0:
+  success  % of episodes that ended without a failure termination and, for velocity stages, made good at least
+           metrics.min_progress_fraction of the commanded distance (the integral of the heading-frame velocity
+           along the commanded direction against that of the commanded speed; a zero command passes) (goal
+           stages: reached the goal region; stage 0:
            ran the full episode and held the handstand in every step of the last 5 s, H_hold = 1).
 """
 from __future__ import annotations

@@ -1,11 +1,11 @@
-"""JumperEnv: the action latency drawn per env and episode (env.action_latency_s)."""
+"""JumperEnv: the action latency drawn per env and episode (env.action_latency_s); velocity progress."""
 import dataclasses
 
 import numpy as np
 import pytest
 
 from jumper_train.config import ConfigError
-from jumper_train.env import JumperEnv
+from jumper_train.env import JumperEnv, progress_along_command
 
 
 def _env(repo_root, small_config, latency, n_envs=16):
@@ -41,3 +41,21 @@ def test_latency_of_a_whole_control_period_is_rejected(repo_root, small_config):
         _env(repo_root, small_config, (0.0, 0.02))
     with pytest.raises(ConfigError, match="low <= high"):
         small_config(repo_root, 0, action_latency_s=(0.008, 0.004))
+
+
+def test_progress_follows_the_commanded_direction_on_a_turning_path():
+    """A robot tracking (0.4 m/s forward, 0.5 rad/s yaw) perfectly for 10 s drives a 5 rad arc: its straight-line
+    displacement is a quarter of the commanded distance, its progress along the command all of it."""
+    dt, steps = 0.02, 500
+    cmd = np.array([[0.4, 0.0], [0.4, 0.0], [0.3, -0.3], [0.0, 0.0]])
+    vel_h = np.array([[0.4, 0.0], [-0.4, 0.0], [0.3, 0.0], [0.2, 0.1]])  # tracked, backwards, half sideways, idle
+    along = commanded = 0.0
+    yaw, xy = 0.0, np.zeros(2)
+    for _ in range(steps):
+        a, c = progress_along_command(vel_h, cmd, dt)
+        along, commanded = along + a, commanded + c
+        xy += dt * 0.4 * np.array([np.cos(yaw), np.sin(yaw)])  # env 0's world path
+        yaw += dt * 0.5
+    np.testing.assert_allclose(commanded, [4.0, 4.0, 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9)
+    np.testing.assert_allclose(along, [4.0, -4.0, 0.5 * 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9)
+    assert np.linalg.norm(xy) < 0.25 * commanded[0]  # what the old displacement rule would have compared
