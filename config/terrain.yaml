@@ -8,8 +8,12 @@ terrain:
   goal_length_m: 1.0         # flat goal strip at the far (+x) end, full tile width
   pit_depth_m: 1.0           # gaps and the pit under the stones: falling in ends the episode
   base_depth_m: 0.1          # MuJoCo's solid hfield base below the lowest point
-  collision: hfield          # hfield: one MuJoCo hfield; boxes: boxes for flat pieces (stairs, slopes, gaps, stones),
-                             # hfield only for rough ground: ~3x faster on those kinds (bench/bench_terrain_geoms.py)
+  # hfield: one MuJoCo hfield; boxes: boxes for flat pieces (flat tracks, stairs, slopes, gaps, stones), hfield only
+  # for rough ground: ~3x faster on those kinds (bench/bench_terrain_geoms.py). boxes, as the trainer's stage 2/3
+  # configs: a foot on a flat hfield sinks ~5 mm less than on a plane or a box (MuJoCo makes a contact per touched
+  # triangle), and the stage-1 policy, trained on the plane, brushed a calf on a flat hfield 0.4 s into its kick-up
+  # in every start (jumper-train sim2sim --terrain T1_balancing: 0 % with hfield, 100 % with boxes).
+  collision: boxes
   flat:                      # T1_balancing, T2_hopping
     start_platform_m: 2.0
   rough:                     # T3_rough (IsaacLab random uniform)

@@ -344,6 +344,8 @@ class TerrainConfig:
     base_depth_m: thickness of MuJoCo's solid hfield base below the lowest point.
     collision: "hfield" (one MuJoCo hfield) or "boxes" (boxes for the flat pieces of stairs, slopes, gaps and
     stones, hfields only for rough ground: few contacts, bench/bench_terrain_geoms.py); carried by the HeightField.
+    boxes by default, as the trainer's terrain stages: feet on a flat hfield sink less than on a plane or a box
+    (config/terrain.yaml says what that did to the plane-trained stage-1 policy).
     """
 
     resolution_m: float = 0.025
@@ -352,7 +354,7 @@ class TerrainConfig:
     goal_length_m: float = 1.0
     pit_depth_m: float = 1.0
     base_depth_m: float = 0.1
-    collision: str = "hfield"
+    collision: str = "boxes"
     flat: FlatConfig = FlatConfig()
     rough: RoughConfig = RoughConfig()
     slope: SlopeConfig = SlopeConfig()

@@ -202,7 +202,7 @@ def test_heading_yaw_matches_yaw_when_standing_and_is_continuous_nose_down():
 def test_contacts_and_standing_on_a_heightfield_terrain():
     from jumper_sim import terrain
 
-    tile = terrain.make_terrain("T4_stairs", 5, 0)
+    tile = terrain.make_terrain("T4_stairs", 5, 0, cfg=terrain.TerrainConfig(collision="hfield"))
     hf_model = build_model(PHYSICS, tile)
     assert hf_model.geom("terrain").type == mujoco.mjtGeom.mjGEOM_HFIELD
     sim = BatchedSim(hf_model, n_envs=1, n_threads=1, decimation=PHYSICS.decimation)

@@ -430,7 +430,7 @@ def test_go2_stands_on_the_spawn_platform(kind):
     for _ in range(int(1.0 / model.opt.timestep)):
         mujoco.mj_step(model, data)
     touching = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, int(g)) for c in data.contact[:data.ncon]
-                for g in c.geom if g != index.terrain_geom}
+                for g in c.geom if g not in index.terrain_geoms}
     assert touching == set(robot.LEG_NAMES), f"{kind}: touching the terrain: {touching}"
     height = data.qpos[index.root_qpos + 2] - terrain.start_z_m
     assert 0.15 < height < 0.35, f"{kind}: base {height:.3f} m above the platform"

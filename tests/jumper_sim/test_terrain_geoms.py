@@ -117,10 +117,10 @@ def test_playground_boxes_merge_tiles_and_match_the_field():
     np.testing.assert_allclose(_ray_heights(model, xy), field.sample(xy), atol=1e-3)
 
 
-def test_default_stays_one_hfield_and_bad_modes_are_refused():
-    terrain = T.make_terrain("T4_stairs", 5)
+def test_hfield_on_request_and_bad_modes_are_refused():
+    assert T.TerrainConfig().collision == "boxes"  # the default, as the trainer's stage configs
+    terrain = T.make_terrain("T4_stairs", 5, cfg=T.TerrainConfig(collision="hfield"))
     assert terrain.height_field.collision == "hfield"
-    assert T.load_terrain_config().collision == "hfield"
     model = build_model(PHYSICS, terrain)
     index = ModelIndex.of(model)
     assert index.terrain_geoms.tolist() == [index.terrain_geom]
