@@ -31,7 +31,11 @@ env:
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
   # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four
   # of every five iterations held guide steps only (stage-1 run of session 2, iterations 0-240).
-  init: {joint_noise_rad: 0.05, yaw_range_rad: 3.14159, random_initial_episode_step: true}
+  # settled_stand_fraction: half the episodes start as the controller hands over after its 2 s STAND (standing
+  # settled, rear calves sagged ~0.23 rad at kp 40) instead of dropped at the default pose. Trained on dropped
+  # starts only, the shipped iteration-4484 policy succeeded in 45 % of T1 episodes from the settled hand-over
+  # (0 % at zero action latency) against 100 % from the drop, and failed that way in the ROS loop (card).
+  init: {joint_noise_rad: 0.05, yaw_range_rad: 3.14159, random_initial_episode_step: true, settled_stand_fraction: 0.5}
   rewards:
     - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.5}}
     - {name: track_ang_vel_exp, weight: 0.5, params: {std: 0.5}}

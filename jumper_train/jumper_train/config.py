@@ -93,6 +93,20 @@ class InitConfig:
     # Spread the first episodes over the episode length so that time-outs do not arrive in lock-step (rsl_rl).
     # Guided stages keep it off: the guide's patches count from a real reset (the stand-up).
     random_initial_episode_step: bool = True
+    # Share of episodes that start as the controller hands the robot over: standing settled after its STAND phase
+    # (settle_s of PD at the default pose with the STAND gains, config/controller.yaml), instead of the default pose
+    # dropped at standing height. The stage-1 policy trained on dropped starts only brushed a rear calf in its
+    # kick-up from the settled hand-over at zero command delay (models/policies/stage1/card.md).
+    settled_stand_fraction: float = 0.0
+    settle_s: float = 2.0
+    settle_kp: float = 40.0
+    settle_kd: float = 1.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.settled_stand_fraction <= 1.0:
+            raise ConfigError(f"init.settled_stand_fraction must be in [0, 1], got {self.settled_stand_fraction}")
+        if self.settle_s <= 0.0 or self.settle_kp < 0.0 or self.settle_kd < 0.0:
+            raise ConfigError("init.settle_s must be > 0 and init.settle_kp/settle_kd >= 0")
 
 
 @dataclasses.dataclass(frozen=True)

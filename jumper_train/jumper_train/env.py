@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,35 @@ def progress_along_command(vel_h_xy: np.ndarray, cmd_xy: np.ndarray, dt: float) 
     speed = np.linalg.norm(cmd_xy, axis=1)
     along = np.sum(vel_h_xy * cmd_xy, axis=1) / np.maximum(speed, 1e-9)
     return along * dt, speed * dt
+
+
+@dataclasses.dataclass(frozen=True)
+class SettledStand:
+    """The robot standing settled on flat ground: joints, base height above the ground, base attitude (no yaw)."""
+
+    joint_pos: np.ndarray
+    base_height_m: float
+    base_quat_wxyz: np.ndarray
+
+
+def settled_stand(physics: PhysicsConfig, settle_s: float, kp: float, kd: float) -> SettledStand:
+    """Drop the Go2 at the default pose onto a plane and PD-hold that pose (kp, kd) for settle_s: the state a
+    controller hands to the policy after its STAND phase. One env, computed once per JumperEnv."""
+    from jumper_sim.batch import BatchedSim
+    from jumper_sim.model import build_model, home_qpos
+
+    model = build_model(physics, None)
+    sim = BatchedSim(model, 1, n_threads=1, decimation=physics.decimation)
+    sim.set_state(np.array([0]), home_qpos(model)[None])
+    sim.set_gains(kp, kd)
+    target = np.asarray(robot.DEFAULT_JOINT_POS, dtype=np.float64)[None]
+    for _ in range(max(1, round(settle_s / sim.control_dt_s))):
+        sim.step(target)
+    quat = sim.base_quat_wxyz[0].copy()
+    yaw = float(rotations.heading_yaw(quat))
+    unyaw = np.array([math.cos(-yaw / 2), 0.0, 0.0, math.sin(-yaw / 2)])
+    return SettledStand(sim.joint_pos[0].copy(), float(sim.base_pos_w[0, 2]),
+                        rotations.normalize(rotations.quat_multiply(unyaw, quat)))
 
 
 @dataclasses.dataclass
@@ -94,6 +124,9 @@ class JumperEnv:
         self.max_episode_steps = int(round(cfg.episode_length_s / self.dt))
         if cfg.randomization.enabled:
             self.backend.randomize(self.rng, cfg.randomization)
+        init = cfg.init
+        self.settled = (settled_stand(self.physics, init.settle_s, init.settle_kp, init.settle_kd)
+                        if init.settled_stand_fraction > 0.0 else None)
         self.latency_range_substeps = self._latency_range(cfg.action_latency_s)
         self.latency_substeps = np.zeros(self.n, dtype=np.int64)  # this episode's action latency per env
 
@@ -217,6 +250,15 @@ class JumperEnv:
             (np.cos(yaw / 2), np.zeros(k), np.zeros(k), np.sin(yaw / 2)))
         qpos[:, ix.joint_qpos] = self.default_joint_pos + self.rng.uniform(
             -init.joint_noise_rad, init.joint_noise_rad, size=(k, robot.N_JOINTS))
+        if self.settled is not None:  # drawn only when configured: other runs keep their random stream
+            settled = np.flatnonzero(self.rng.uniform(size=k) < init.settled_stand_fraction)
+            n_settled = settled.size
+            qpos[np.ix_(settled, ix.joint_qpos)] = self.settled.joint_pos
+            qpos[settled, ix.root_qpos + 2] = ground[settled] + self.settled.base_height_m
+            yaw_q = np.column_stack((np.cos(yaw[settled] / 2), np.zeros(n_settled), np.zeros(n_settled),
+                                     np.sin(yaw[settled] / 2)))
+            qpos[settled, ix.root_qpos + 3:ix.root_qpos + 7] = rotations.quat_multiply(
+                yaw_q, np.broadcast_to(self.settled.base_quat_wxyz, (n_settled, 4)))
         self.backend.set_state(ids, qpos)
         low, high = self.latency_range_substeps
         if high > 0:  # drawn only when configured: zero-latency runs keep their random stream
@@ -502,7 +544,8 @@ class JumperEnv:
         for k, v in state["episode_sums"].items():
             self.episode_sums[k][...] = v
         for k, v in state["metric_sums"].items():
-            self.metric_sums[k][...] = v
+            if k in self.metric_sums:  # a checkpoint from before a metric was replaced (e.g. "distance") resumes
+                self.metric_sums[k][...] = v
         self.history = copy.deepcopy(state["history"])
         self.curriculum.load_state_dict(state["curriculum"])
         self.rng.bit_generator.state = state["rng"]

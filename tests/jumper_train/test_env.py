@@ -59,3 +59,41 @@ def test_progress_follows_the_commanded_direction_on_a_turning_path():
     np.testing.assert_allclose(commanded, [4.0, 4.0, 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9)
     np.testing.assert_allclose(along, [4.0, -4.0, 0.5 * 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9)
     assert np.linalg.norm(xy) < 0.25 * commanded[0]  # what the old displacement rule would have compared
+
+
+def test_settled_stand_starts_where_the_controller_hands_over(repo_root, small_config):
+    """settled_stand_fraction 1: every episode starts from the settled stand (joints under load, base lower than the
+    dropped start, at rest), with the drawn yaw; fraction 0 keeps the dropped default pose."""
+    from jumper_sim import robot, rotations
+
+    cfg = small_config(repo_root, 0, n_envs=8)
+    env_cfg = dataclasses.replace(cfg.env, randomization=dataclasses.replace(cfg.env.randomization, enabled=False),
+                                  init=dataclasses.replace(cfg.env.init, settled_stand_fraction=1.0,
+                                                           joint_noise_rad=0.0))
+    env = JumperEnv(env_cfg, 0, seed=3)
+    env.reset()
+    settled = env.settled
+    assert settled is not None and settled.base_height_m < robot.DEFAULT_BASE_HEIGHT_M - 0.005
+    # under load the PD sags (rear calves ~0.23 rad at kp 40): a different start from the dropped default pose
+    assert 0.05 < np.abs(settled.joint_pos - np.asarray(robot.DEFAULT_JOINT_POS)).max() < 0.4
+    b = env.backend
+    np.testing.assert_allclose(b.joint_pos, np.broadcast_to(settled.joint_pos, (8, 12)), atol=1e-9)
+    np.testing.assert_allclose(b.base_pos_w[:, 2], settled.base_height_m, atol=1e-9)
+    yaw = rotations.heading_yaw(b.base_quat_wxyz)
+    assert np.ptp(yaw) > 0.5  # headings drawn per env, the settled attitude kept
+    # standing still from there: one control step of default targets barely moves the base
+    z0 = b.base_pos_w[:, 2].copy()
+    env.step(np.zeros((8, 12)))
+    assert np.abs(b.base_pos_w[:, 2] - z0).max() < 0.003
+    dropped = JumperEnv(dataclasses.replace(env_cfg, init=dataclasses.replace(env_cfg.init,
+                                                                              settled_stand_fraction=0.0)), 0, seed=3)
+    dropped.reset()
+    assert dropped.settled is None
+    np.testing.assert_allclose(dropped.backend.base_pos_w[:, 2], robot.DEFAULT_BASE_HEIGHT_M, atol=1e-9)
+
+
+def test_settled_stand_fraction_is_checked():
+    from jumper_train.config import InitConfig
+
+    with pytest.raises(ConfigError, match="settled_stand_fraction"):
+        InitConfig(settled_stand_fraction=1.5)
