@@ -155,7 +155,8 @@ def cmd_sim2sim(args) -> int:
     from .sim2sim import Sim2SimConfig, run_cli
 
     config = Sim2SimConfig(episode_s=args.episode_s, jitter=args.jitter, physics_dt_s=args.physics_dt_s,
-                           terrain=args.terrain, level=args.level, cmd_vel=_cmd_vel(args.cmd_vel))
+                           terrain=args.terrain, level=args.level, cmd_vel=_cmd_vel(args.cmd_vel),
+                           grid_ticks=args.grid_ticks)
     return run_cli(args.policy, args.latency_ms, args.episodes, args.seed, config, args.json,
                    progress=not args.no_progress)
 
@@ -218,6 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=30, help="episodes per latency (episode i: seed --seed + i)")
     p.add_argument("--latency-ms", default="0,3,6,10", help="comma-separated sensor->command latencies (ms)")
     p.add_argument("--jitter", type=float, default=0.5, help="per-command latency spread, a fraction of it")
+    p.add_argument("--grid-ticks", action="store_true",
+                   help="controller ticks on physics steps (as lockstep sim_node) instead of a random phase")
     p.add_argument("--physics-dt-s", type=float, default=None, help="physics step (default: config/sim.yaml's)")
     p.add_argument("--terrain", default=None, help="plane or a jumper_sim terrain kind (default: config/sim.yaml's)")
     p.add_argument("--level", type=int, default=None, help="terrain level (default: config/sim.yaml's)")

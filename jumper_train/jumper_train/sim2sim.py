@@ -14,7 +14,8 @@ Event model, at sim time t = k dt before physics step k (dt: sim.physics.timeste
      whole steps): joint states and IMU (500 Hz), odometry and the body/foot heightmaps (50 Hz, heightmaps only when
      the policy observes a grid: the core ignores the others). They reach the core at once, received at t.
   2. ticks: the controller ticks at phase + n period (period: the policy's contract, phase ~ U[0, period) per
-     episode); a tick at tau in [t, t + dt) sees the sensors of step 1. Its command is sent with a latency
+     episode; grid_ticks: phase 0, every tick on a physics step, as lockstep sim_node runs it, so that with 0 ms a
+     command acts from the instant of its sensors); a tick at tau in [t, t + dt) sees the sensors of step 1. Its command is sent with a latency
      L_n ~ U[L (1 - jitter), L (1 + jitter)] and arrives at max(tau + L_n, previous arrival): one ordered link, as a
      reliable DDS reader delivers one writer's samples.
   3. commands that have arrived by t are applied (sim_node applies a JointCommand between two physics steps), so a
@@ -73,6 +74,7 @@ class Sim2SimConfig:
     physics_dt_s: float | None = None
     terrain: str | None = None
     cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # velocity policies: vx, vy (m/s), wz (rad/s) on /cmd_vel
+    grid_ticks: bool = False  # True: ticks on the physics grid (phase 0) instead of a random phase per episode
     level: int | None = None
     controller_config_path: pathlib.Path = CONTROLLER_YAML
     sim_config_path: pathlib.Path = SIM_YAML
@@ -295,7 +297,9 @@ class Sim2Sim:
         if self.contract.command_type == "goal" and sim.terrain is not None:
             core.on_goal(*(float(v) for v in sim.terrain.goal.centre_xy_m))  # what a user sends on /goal_pose
         period = core.control_period_s
-        phase = float(rng.uniform(0.0, period))
+        phase = float(rng.uniform(0.0, period))  # drawn either way: episode i keeps its other draws
+        if cfg.grid_ticks:
+            phase = 0.0
         link = _CommandLink(latency_s, cfg.jitter, rng)
         tracker = _EpisodeTracker(self.metrics, cfg.episode_s, core.modes.mode, self.monopedal)
         n_steps = int(round(cfg.episode_s / dt))
@@ -445,7 +449,8 @@ def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
                "success: survived on the stance foot alone after the trainer's grace (counted from POLICY)")
     head = (f"sim2sim of `{harness.policy_path}` (stage {harness.contract.stage}): ControllerCore -> RobotSim, "
             f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
-            f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, seeds {seed}..; {success}\n\n"
+            f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, "
+            f"{'ticks on the physics grid' if cfg.grid_ticks else 'random tick phase'}, seeds {seed}..; {success}\n\n"
             "| latency ms | episodes | survived | success | median time to fall in POLICY (s) | failures |\n"
             "|---|---|---|---|---|---|\n")
     lines = []

@@ -121,6 +121,17 @@ def test_an_episode_is_reproducible_from_its_seed(harness, monkeypatch):
     assert other.phase_s != first.phase_s and other.mean_latency_s != first.mean_latency_s
 
 
+def test_grid_ticks_fall_on_physics_steps_and_act_at_once_at_zero_latency(harness, monkeypatch):
+    """--grid-ticks: every tick on a physics step (phase 0); at 0 ms its command acts from that very step."""
+    monkeypatch.setattr(harness, "config", Sim2SimConfig(episode_s=0.5, grid_ticks=True))
+    computed, applied = _spy_ticks(monkeypatch), _spy_commands(harness, monkeypatch)
+    outcome = harness.run_episode(5, 0.0)
+    assert outcome.phase_s == 0.0 and computed and len(applied) == len(computed)
+    for (tau, q), (t, q_applied, _, _) in zip(computed, applied):
+        assert abs(tau / harness.dt_s - round(tau / harness.dt_s)) < 1e-9, "a tick off the physics grid"
+        assert t == pytest.approx(tau, abs=1e-9) and np.allclose(q, q_applied)
+
+
 def test_command_link_delivers_in_order_whatever_the_draws():
     # latencies U[0, 60 ms] at a 20 ms period: drawn alone, later commands would overtake earlier ones
     link = _CommandLink(latency_s=0.03, jitter=1.0, rng=np.random.default_rng(0))
