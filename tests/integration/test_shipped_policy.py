@@ -37,9 +37,8 @@ def _one_start(policy, terrain: str, level: int, log_dir, sim_rules: dict) -> li
     lease = H.lease_domain()
     stack = H.Stack(lease.domain_id, log_dir)
     try:
-        # Not lockstep: lockstep applies each command at the instant of its sensors (zero delay, ticks on the
-        # physics grid), a case no robot has, and the stage-1 policy brushes a rear calf in its kick-up there in
-        # nearly every start while it holds in the real-time loop and in sim2sim at 0-10 ms (issue 6 notes).
+        # Real time, as `make demo` and a robot run it (commands ~3 ms after their sensors). Lockstep (zero delay,
+        # ticks on the physics grid) is checked by `jumper-train sim2sim --grid-ticks` and in the stage-1 card.
         stack.start_closed_loop(policy, dict(clock_mode="realtime", terrain=terrain, level=level, **sim_rules),
                                 dict(autostart=True, use_sim_time=True))
         stack.wait_mode(H.POLICY, 120.0)
@@ -61,8 +60,9 @@ def _one_start(policy, terrain: str, level: int, log_dir, sim_rules: dict) -> li
 
 def test_the_shipped_policy_stays_up_in_policy_mode(ros_env, policy_under_test, tmp_path):
     """Up to START_ATTEMPTS fresh starts, one must stay up; failed starts are printed. Known intermittent failures:
-    stage 0 about 1 start in 5 (at the STAND -> POLICY hand-over); stage 1 (iteration 4484) 1 to 2 starts in 5, a
-    rear calf brushing the ground in the kick-up (models/policies/stage1/card.md). Both are open defects."""
+    stage 0 about 1 start in 5 (at the STAND -> POLICY hand-over, open). Stage 1 iteration 4484 failed 1-2 starts
+    in 5 (a rear calf in the kick-up from the settled hand-over); iteration 5022, trained on that hand-over too,
+    held on the first start in each run so far (models/policies/stage1/card.md)."""
     from demo import DEFAULT_COURSE, monopedal_grace_s  # the course and the rules the demo shows this stage with
 
     from jumper_policy.contract import read_from_onnx
