@@ -42,7 +42,8 @@ env:
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
   # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four
   # of every five iterations held guide steps only (stage-1 run of session 2, iterations 0-240).
-  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: true}
+  # half the episodes from the controller's settled hand-over, as stage 1 (its config says why)
+  init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: true, settled_stand_fraction: 0.5}
   rewards:
     - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.5}}
     - {name: track_ang_vel_exp, weight: 0.5, params: {std: 0.5}}
