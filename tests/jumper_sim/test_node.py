@@ -200,9 +200,20 @@ def test_sim_node_topics_rates_commands_and_services(launcher, probe, repo_root)
     # bad commands: rejected, counted, logged with a throttle (1st, 2nd, 4th, ...), the sim keeps running
     bad = [dict(names=list(robot.JOINT_NAMES[:-1]) + ["FR_toe_joint"]),
            dict(q=[math.nan] + list(robot.DEFAULT_JOINT_POS[1:])), dict(kp=-1.0), dict(n=11)]
-    for command in bad:
+    def rejected_and_logged(command, message):
+        # the subscription keeps the last command only, so a busy sim may never take one off its queue: resend
+        # until it was taken (the 1st and 2nd rejections are logged), which counts it exactly once
+        if message in proc.tail(200):
+            return True
         probe.command(**command)
-        time.sleep(0.1)  # the subscription keeps the last command only
+        time.sleep(0.1)
+        return False
+
+    for command, message in zip(bad[:2], ("unknown joint names", "position contains NaN or Inf")):
+        _wait(lambda: rejected_and_logged(command, message), 10.0, f"the rejection {message!r}", launcher)
+    for command in bad[2:]:
+        probe.command(**command)
+        time.sleep(0.1)
 
     def fourth_logged() -> bool:
         # a busy sim may take a command off its depth-1 queue after the next one replaced it: resend the last
