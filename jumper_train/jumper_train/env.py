@@ -246,19 +246,16 @@ class JumperEnv:
         ix = self.backend.index
         qpos[:, ix.root_qpos:ix.root_qpos + 2] = xy
         qpos[:, ix.root_qpos + 2] = ground + robot.DEFAULT_BASE_HEIGHT_M
-        qpos[:, ix.root_qpos + 3:ix.root_qpos + 7] = np.column_stack(
-            (np.cos(yaw / 2), np.zeros(k), np.zeros(k), np.sin(yaw / 2)))
+        yaw_quat = np.column_stack((np.cos(yaw / 2), np.zeros(k), np.zeros(k), np.sin(yaw / 2)))
+        qpos[:, ix.root_qpos + 3:ix.root_qpos + 7] = yaw_quat
         qpos[:, ix.joint_qpos] = self.default_joint_pos + self.rng.uniform(
             -init.joint_noise_rad, init.joint_noise_rad, size=(k, robot.N_JOINTS))
         if self.settled is not None:  # drawn only when configured: other runs keep their random stream
             settled = np.flatnonzero(self.rng.uniform(size=k) < init.settled_stand_fraction)
-            n_settled = settled.size
             qpos[np.ix_(settled, ix.joint_qpos)] = self.settled.joint_pos
             qpos[settled, ix.root_qpos + 2] = ground[settled] + self.settled.base_height_m
-            yaw_q = np.column_stack((np.cos(yaw[settled] / 2), np.zeros(n_settled), np.zeros(n_settled),
-                                     np.sin(yaw[settled] / 2)))
             qpos[settled, ix.root_qpos + 3:ix.root_qpos + 7] = rotations.quat_multiply(
-                yaw_q, np.broadcast_to(self.settled.base_quat_wxyz, (n_settled, 4)))
+                yaw_quat[settled], np.broadcast_to(self.settled.base_quat_wxyz, (settled.size, 4)))
         self.backend.set_state(ids, qpos)
         low, high = self.latency_range_substeps
         if high > 0:  # drawn only when configured: zero-latency runs keep their random stream
