@@ -7,7 +7,8 @@ executor thread only handles subscriptions and services; both threads share the 
 Publishes (stamped with sim time): JointState and Imu (SensorData QoS), HeightMap body + foot, Odometry (ground
 truth: pose in world_frame, twist in base_frame), /clock, EpisodeStatus (at its rate, and at once on a termination
 or reset), the measured real-time factor (std_msgs/Float64, 1 Hz of wall time). Subscribes JointCommand (one
-stamped in sim time before the last reset was computed from the old episode and is ignored). Services: ResetSim, pause (std_srvs/SetBool: true pauses) and step (std_srvs/Trigger: `step_count` physics steps while paused).
+stamped in sim time before the last reset was computed from the old episode and is ignored). Services: ResetSim,
+pause (std_srvs/SetBool: true pauses) and step (std_srvs/Trigger: `step_count` physics steps while paused).
 """
 
 from __future__ import annotations
