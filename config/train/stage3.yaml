@@ -5,6 +5,7 @@ stage: 3
 iterations: 3000
 seed: 1
 checkpoint_every_s: 300
+snapshot_every_iterations: 250   # also export policy_itNNNNN.onnx every 250 iterations (runs/.../snapshots)
 env:
   n_envs: 512
   n_threads: 2

@@ -3,6 +3,7 @@ every env with the mixed guide/learner policy, computes GAE returns, runs the PP
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 import pathlib
@@ -102,6 +103,8 @@ class Runner:
                               "perf/update_s": t2 - t1, "perf/env_steps": self.env_steps})
                 self.logger.log(self.iteration, stats)
                 self._update_bar(bar, stats)
+                if cfg.snapshot_every_iterations and self.iteration % cfg.snapshot_every_iterations == 0:
+                    self.export_snapshot()
                 if time.monotonic() - self._last_ckpt_time >= cfg.checkpoint_every_s:
                     self.checkpoint()
         finally:
@@ -187,6 +190,14 @@ class Runner:
         self.obs, self.critic_obs = self.env.load_state_dict(snap["env"])
         self._last_ckpt_time = time.monotonic()
         return path
+
+    def export_snapshot(self) -> pathlib.Path:
+        """The current deterministic policy as <out>/snapshots/policy_itNNNNN.onnx, for picking by eval/sim2sim."""
+        from .export import export_policy
+
+        module = copy.deepcopy(self.policy.policy_module())
+        path = self.out_dir / "snapshots" / f"policy_it{self.iteration:05d}.onnx"
+        return export_policy(module, self.export_contract(), path)
 
     def _restore(self, ckpt: dict) -> list[dict]:
         self.policy.load_state_dict(ckpt["policy"])

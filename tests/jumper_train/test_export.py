@@ -42,3 +42,30 @@ def test_parity_check_catches_a_different_graph(repo_root, tmp_path, small_confi
         module.actor[0].bias.add_(0.1)  # the torch side drifts from what was written
     with pytest.raises(ExportParityError):
         verify_parity(path, module, 45)
+
+
+def test_snapshots_export_the_policy_of_their_iteration(repo_root, tmp_path, small_config):
+    import dataclasses
+
+    import onnxruntime as ort
+
+    from jumper_train.export import export_run
+    from jumper_train.runner import Runner
+
+    cfg = dataclasses.replace(small_config(repo_root, 0, n_envs=4, iterations=4, patch_len=5),
+                              snapshot_every_iterations=2)
+    runner = Runner(cfg, tmp_path, progress=False)
+    checkpoint = runner.learn()
+    snaps = sorted((tmp_path / "snapshots").glob("*.onnx"))
+    assert [p.name for p in snaps] == ["policy_it00002.onnx", "policy_it00004.onnx"]
+    assert [read_from_onnx(p).provenance.iteration for p in snaps] == [2, 4]
+    # the last snapshot is the policy the final checkpoint holds; the first one is an older, different policy
+    final = export_run(checkpoint, tmp_path / "final.onnx")
+    obs = np.random.default_rng(3).standard_normal((16, read_from_onnx(final).obs_dim)).astype(np.float32)
+
+    def act(path):
+        return ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(["actions"], {"obs": obs})[0]
+
+    np.testing.assert_allclose(act(snaps[-1]), act(final), atol=1e-6)
+    assert np.abs(act(snaps[0]) - act(final)).max() > 1e-4
+    assert runner.policy.training  # exporting a snapshot leaves the learner's modules as they were
