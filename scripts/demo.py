@@ -62,8 +62,10 @@ def policy_stage(path: Path) -> tuple[int, str]:
 # The trainer's monopedal rule from stage 1 on (config/train/stage1..3.yaml, non_stance_foot_contact): any foot but
 # the stance foot ends the episode after a grace of 150 steps x 0.02 s from the standing start.
 TRAINER_GRACE_S = 3.0
-# T2 upward hopping: a forward command inside the stage-1 training range (lin_vel_x_mps [-0.5, 0.5])
+# T2 upward hopping: a forward command inside the stage-1 training range (lin_vel_x_mps [-0.5, 0.5]) and stage 2's
+# ([0.2, 0.5]); the terrains where a velocity policy is shown tracking it (the stage-2 tracks run along +x)
 T2_DEFAULT_CMD_VEL = (0.3, 0.0, 0.0)
+VELOCITY_COURSES = frozenset({"T2_hopping", "T3_rough", "T4_slope", "T4_stairs"})
 
 
 def monopedal_grace_s() -> float:
@@ -250,7 +252,8 @@ def main(argv=None) -> int:
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit in s")
     parser.add_argument("--cmd-vel", metavar="VX,VY,WZ",
                         help="velocity command for velocity policies (m/s, m/s, rad/s), sent on /cmd_vel "
-                             f"(default: {','.join(map(str, T2_DEFAULT_CMD_VEL))} on T2_hopping, none elsewhere)")
+                             f"(default: {','.join(map(str, T2_DEFAULT_CMD_VEL))} on the velocity courses "
+                             f"{', '.join(sorted(VELOCITY_COURSES))}, none elsewhere)")
     parser.add_argument("--monopedal-grace", type=float, default=None, metavar="S",
                         help="stage >= 1: only the stance foot may touch the ground once the episode is S sim "
                              "seconds old (default: the controller's stand_duration_s + the trainer's "
@@ -266,7 +269,7 @@ def main(argv=None) -> int:
     terrain, level = DEFAULT_COURSE.get(stage, ("plane", 0))
     terrain = args.terrain or terrain
     level = level if args.level is None else args.level
-    cmd_vel = T2_DEFAULT_CMD_VEL if args.cmd_vel is None and terrain == "T2_hopping" else None
+    cmd_vel = T2_DEFAULT_CMD_VEL if args.cmd_vel is None and terrain in VELOCITY_COURSES else None
     if args.cmd_vel is not None:
         try:
             cmd_vel = tuple(float(v) for v in args.cmd_vel.split(","))
