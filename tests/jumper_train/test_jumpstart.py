@@ -96,3 +96,29 @@ def test_final_patch_decays_one_step_at_a_time_from_when_n_t_reaches_one():
 def test_final_patch_decay_rejects_non_positive_iterations():
     with pytest.raises(ValueError, match="final_patch_decay_iterations"):
         JumpStartConfig(final_patch_decay_iterations=0)
+
+
+def test_stage2_guide_with_heightmaps_drives_a_stage3_goal_learner(repo_root, tmp_path, small_config):
+    """The stage 2 -> 3 hand-over: the guide sees its own heightmaps and a velocity command made from the goal."""
+    from jumper_policy.contract import read_from_onnx
+    from jumper_train.export import export_run
+    from jumper_train.runner import Runner
+
+    cfg2 = dataclasses.replace(small_config(repo_root, 2, n_envs=2, iterations=1, patch_len=3), baseline="scratch")
+    guide = export_run(Runner(cfg2, tmp_path / "s2", progress=False).learn(), tmp_path / "s2" / "policy.onnx")
+    names = [t.name for t in read_from_onnx(guide).observation_terms]
+    assert "height_body" in names and "velocity_command" in names and "goal_command" not in names
+
+    patch = 3
+    cfg3 = small_config(repo_root, 3, n_envs=2, iterations=1, patch_len=patch)
+    cfg3 = dataclasses.replace(cfg3, env=dataclasses.replace(
+        cfg3.env, init=dataclasses.replace(cfg3.env.init, random_initial_episode_step=False)))
+    runner = Runner(cfg3, tmp_path / "s3", guide=str(guide), progress=False)
+    assert [t.name for t in runner.env.contract.observation_terms].count("goal_command") == 1
+    inputs = runner.env.observation_inputs(*(runner.guide.contract.height_grid_body,
+                                             runner.guide.contract.height_grid_foot))
+    # the goal lies ahead along +x at the start: the guide is asked to go forward at about goal_speed_mps
+    assert (inputs.velocity_command[:, 0] > 0.1).all()
+    runner.collect()
+    assert (runner.storage.learner_mask.numpy() == 0.0).all()  # every step of the first patches is the guide's
+    assert np.isfinite(runner.storage.actions.numpy()).all()
