@@ -129,15 +129,24 @@ def cmd_export(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .eval import evaluate, write_report
+    from .eval import evaluate, level_reached, levels_markdown, parse_levels, write_report
 
-    result = evaluate(args.policy, terrain=args.terrain, level=args.level, episodes=args.episodes,
-                      config=args.config, seed=args.seed, n_envs=args.envs)
-    json_path, md_path = write_report(result, args.out)
+    levels = parse_levels(args.level)
+    results = []
+    for level in levels:
+        result = evaluate(args.policy, terrain=args.terrain, level=level, episodes=args.episodes,
+                          config=args.config, seed=args.seed, n_envs=args.envs)
+        json_path, md_path = write_report(result, args.out)
+        results.append(result)
+        print(md_path.read_text())
+        print(f"wrote {json_path} and {md_path}")
     if args.video:
         _video(pathlib.Path(args.policy), md_path.with_suffix(".gif"))
-    print(md_path.read_text())
-    print(f"wrote {json_path} and {md_path}")
+    if len(results) > 1:
+        reached = level_reached(results, args.reach_pct)
+        print(levels_markdown(results, args.reach_pct))
+        print(f"level reached on {args.terrain} (success >= {args.reach_pct:g} % at it and every level below it): "
+              f"{'none' if reached is None else reached}")
     return 0
 
 
@@ -200,7 +209,10 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("eval", help="paper Table II metrics on held-out seeds -> JSON + markdown")
     p.add_argument("policy", help="policy.onnx")
     p.add_argument("--terrain", default="flat", help="flat or a jumper_sim terrain kind (T3_rough, T5_gap, ...)")
-    p.add_argument("--level", type=int, default=0, help="terrain difficulty 0-9 (both axes for 2-D stones)")
+    p.add_argument("--level", default="0", help="terrain difficulty 0-9 (both axes for 2-D stones); a list "
+                   "(0,3,6,9) or range (0-9) evaluates each and reports the level reached")
+    p.add_argument("--reach-pct", type=float, default=50.0,
+                   help="a level counts as reached at this success %% (with every evaluated level below it)")
     p.add_argument("--episodes", type=int, default=20, help="episodes, one per parallel env (max 512)")
     p.add_argument("--config", type=pathlib.Path, help="stage YAML (default: the policy's stage)")
     p.add_argument("--envs", type=int, default=None, help="parallel envs (default: --episodes)")

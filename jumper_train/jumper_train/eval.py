@@ -121,6 +121,51 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     }
 
 
+def parse_levels(text: str | int) -> tuple[int, ...]:
+    """'3' -> (3,), '0,3,6' -> (0, 3, 6), '0-9' -> (0, ..., 9); each level in 0..9, listed once, ascending."""
+    levels: list[int] = []
+    for part in str(text).split(","):
+        part = part.strip()
+        try:
+            if "-" in part[1:]:
+                lo, hi = (int(v) for v in part.split("-", 1))
+                if hi < lo:
+                    raise ValueError
+                levels.extend(range(lo, hi + 1))
+            else:
+                levels.append(int(part))
+        except ValueError:
+            raise ValueError(f"--level {text!r}: expected a level 0-9, a list (0,3,6) or a range (0-9)") from None
+    bad = [v for v in levels if not 0 <= v <= 9]
+    if bad:
+        raise ValueError(f"--level {text!r}: levels must be in 0..9, got {bad}")
+    return tuple(sorted(set(levels)))
+
+
+def level_reached(results: list[dict[str, Any]], min_success_pct: float) -> int | None:
+    """The highest evaluated level whose success, and that of every evaluated level below it, is at least
+    min_success_pct; None when the lowest evaluated level already falls short."""
+    reached = None
+    for result in sorted(results, key=lambda r: r["level"]):
+        if result["success_pct"]["mean"] < min_success_pct:
+            break
+        reached = result["level"]
+    return reached
+
+
+def levels_markdown(results: list[dict[str, Any]], min_success_pct: float) -> str:
+    """One line per level (success, mean episode length) and the level reached."""
+    results = sorted(results, key=lambda r: r["level"])
+    reached = level_reached(results, min_success_pct)
+    lines = [f"Level sweep of `{results[0]['policy']}` on {results[0]['terrain']}: {results[0]['episodes']} "
+             f"episodes per level, seed {results[0]['seed']}; level reached (success >= {min_success_pct:g} % there "
+             f"and at every level below): {'none' if reached is None else reached}", "",
+             "| level | success | mean episode length |", "|---|---|---|"]
+    lines += [f"| {r['level']} | {r['success_pct']['mean']:.0f}% | {r['mean_episode_length_s']:.1f} s |"
+              for r in results]
+    return "\n".join(lines) + "\n"
+
+
 def _fmt(m: dict | None) -> str:
     if m is None:
         return "-"

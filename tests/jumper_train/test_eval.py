@@ -59,3 +59,44 @@ def test_t1_evaluates_zero_commands_and_t2_moving_ones(repo_root, small_config):
     assert np.all(speeds["T1_balancing"] == 0.0)
     assert np.all(speeds["T2_hopping"] > 0.0)
     assert np.any(speeds["flat"] == 0.0) and np.any(speeds["flat"] > 0.0)
+
+
+def test_levels_parse_lists_and_ranges_and_name_a_bad_one():
+    from jumper_train.eval import parse_levels
+
+    assert parse_levels("3") == (3,) and parse_levels(4) == (4,)
+    assert parse_levels("6,0,3,3") == (0, 3, 6)
+    assert parse_levels("0-4") == (0, 1, 2, 3, 4) and parse_levels("0-2,7") == (0, 1, 2, 7)
+    for bad in ("0-12", "x", "5-2", "-1", ""):
+        with pytest.raises(ValueError, match="--level"):
+            parse_levels(bad)
+
+
+def test_level_reached_is_the_top_of_the_unbroken_run_of_passing_levels():
+    from jumper_train.eval import level_reached, levels_markdown
+
+    def res(level, pct):
+        return {"level": level, "success_pct": {"mean": pct}, "policy": "p.onnx", "terrain": "T3_rough",
+                "episodes": 100, "seed": 10_000, "mean_episode_length_s": 12.0}
+
+    assert level_reached([res(0, 90), res(3, 60), res(6, 40), res(9, 70)], 50.0) == 3  # 9 passes, 6 below it not
+    assert level_reached([res(6, 10), res(0, 95)], 50.0) == 0  # sorted by level, not by order given
+    assert level_reached([res(0, 49)], 50.0) is None
+    table = levels_markdown([res(0, 90), res(3, 20)], 50.0)
+    assert "level reached (success >= 50 % there and at every level below): 0" in table
+    assert "| 3 | 20% | 12.0 s |" in table
+
+
+def test_eval_cli_sweeps_levels(repo_root, tmp_path, stage0_policy):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "jumper_train.cli", "eval", stage0_policy, "--level", "0,1",
+                          "--episodes", "2", "--out", str(tmp_path)], cwd=repo_root, capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in tmp_path.glob("*.json")) == ["eval_stage0_flat_L0.json", "eval_stage0_flat_L1.json"]
+    assert "level reached on flat" in out.stdout
+    bad = subprocess.run([sys.executable, "-m", "jumper_train.cli", "eval", stage0_policy, "--level", "0-12",
+                          "--out", str(tmp_path)], cwd=repo_root, capture_output=True, text=True, timeout=120)
+    assert bad.returncode != 0 and "levels must be in 0..9" in bad.stderr
