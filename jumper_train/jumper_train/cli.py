@@ -226,8 +226,10 @@ def main(argv: list[str] | None = None) -> int:
                        "(config/sim.yaml physics and sensor rates); each command arrives U[L(1-jitter), L(1+jitter)]\n"
                        "late. Definitions: jumper_train/sim2sim.py.\n\n"
                        "example: jumper-train sim2sim models/policies/stage0/policy.onnx --episodes 30 "
-                       "--latency-ms 0,3,6,10", formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("policy", help="policy.onnx")
+                       "--latency-ms 0,3,6,10\n"
+                       "         jumper-train sim2sim runs/stage2/snapshots/*.onnx --grid-ticks   # compare, to pick one",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("policy", nargs="+", help="policy.onnx (several: run each, then a comparison table)")
     p.add_argument("--episodes", type=int, default=30, help="episodes per latency (episode i: seed --seed + i)")
     p.add_argument("--latency-ms", default="0,3,6,10", help="comma-separated sensor->command latencies (ms)")
     p.add_argument("--jitter", type=float, default=0.5, help="per-command latency spread, a fraction of it")

@@ -475,17 +475,44 @@ def write_json(path: str | pathlib.Path, harness: Sim2Sim, results, seed: int) -
     return path
 
 
-def run_cli(policy: str, latency_ms: str, episodes: int, seed: int, config: Sim2SimConfig, json_path: str | None,
-            progress: bool, echo: Callable[[str], None] = print) -> int:
-    """`jumper-train sim2sim`: ValueError / FileNotFoundError for bad inputs (the CLI prints one line, exit 2)."""
+def comparison(rows_by_policy: Sequence[tuple[str, Sequence[LatencyRow]]]) -> str:
+    """One line per policy: its success at each latency and the worst of them (for picking a snapshot)."""
+    latencies = [r.latency_ms for r in rows_by_policy[0][1]]
+    head = ("| policy | " + " | ".join(f"success @ {v:g} ms" for v in latencies) + " | worst |\n"
+            + "|---|" + "---|" * (len(latencies) + 1) + "\n")
+    lines = []
+    for policy, rows in rows_by_policy:
+        worst = min(r.success_pct for r in rows)
+        lines.append(f"| `{policy}` | " + " | ".join(f"{r.success_pct:.0f}%" for r in rows) + f" | {worst:.0f}% |")
+    return head + "\n".join(lines) + "\n"
+
+
+def run_cli(policy: str | Sequence[str], latency_ms: str, episodes: int, seed: int, config: Sim2SimConfig,
+            json_path: str | None, progress: bool, echo: Callable[[str], None] = print) -> int:
+    """`jumper-train sim2sim`: ValueError / FileNotFoundError for bad inputs (the CLI prints one line, exit 2).
+    Several policies (e.g. a run's snapshots) are run one after another on the same seeds, then compared; their
+    JSON files are <json stem>_<policy stem>.json."""
+    policies = [policy] if isinstance(policy, (str, pathlib.Path)) else list(policy)
     latencies = parse_latency_ms(latency_ms)
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     if seed < 0:
         raise ValueError(f"--seed must be >= 0, got {seed}")
-    harness = Sim2Sim(policy, config)
-    results = harness.sweep(latencies, episodes, seed=seed, progress=progress)
-    echo(table(harness, [row for row, _ in results], seed))
-    if json_path:
-        echo(f"wrote {write_json(json_path, harness, results, seed)}")
+    missing = [str(p) for p in policies if not pathlib.Path(p).is_file()]
+    if missing:
+        raise FileNotFoundError(f"policy not found: {', '.join(missing)}")
+    compared = []
+    for path in policies:
+        harness = Sim2Sim(path, config)
+        results = harness.sweep(latencies, episodes, seed=seed, progress=progress)
+        rows = [row for row, _ in results]
+        echo(table(harness, rows, seed))
+        compared.append((str(path), rows))
+        if json_path:
+            out = pathlib.Path(json_path)
+            if len(policies) > 1:
+                out = out.with_name(f"{out.stem}_{pathlib.Path(path).stem}{out.suffix or '.json'}")
+            echo(f"wrote {write_json(out, harness, results, seed)}")
+    if len(policies) > 1:
+        echo(comparison(compared))
     return 0

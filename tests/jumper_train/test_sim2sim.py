@@ -1,6 +1,7 @@
 """jumper_train.sim2sim: the shipped stage-0 policy through ControllerCore -> RobotSim, with emulated latency."""
 import json
 import math
+import pathlib
 import subprocess
 import sys
 
@@ -216,6 +217,23 @@ def test_cli_prints_the_table_and_writes_json(repo_root, tmp_path):
     assert [r["latency_ms"] for r in doc["rows"]] == [0.0, 4.0] and doc["physics_dt_s"] == pytest.approx(0.002)
     assert [e["seed"] for e in doc["episodes"]] == [0, 1, 0, 1]
     assert all(e["modes"] == ["PASSIVE", "STAND", "POLICY"] and e["handstand_held"] is False for e in doc["episodes"])
+
+
+def test_cli_compares_several_policies_on_the_same_seeds(repo_root, tmp_path):
+    import shutil
+
+    other = tmp_path / "other.onnx"
+    shutil.copy(POLICY, other)
+    out = _cli(POLICY, str(other), "--episodes", "1", "--latency-ms", "0,4", "--episode-s", "2.5", "--no-progress",
+               "--json", str(tmp_path / "s2s.json"), cwd=repo_root)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.count("| latency ms | episodes |") == 2
+    assert "| policy | success @ 0 ms | success @ 4 ms | worst |" in out.stdout
+    assert f"| `{other}` | 0% | 0% | 0% |" in out.stdout  # 2.5 s episodes end in STAND's hand-over: no success
+    names = sorted(p.name for p in tmp_path.glob("s2s_*.json"))
+    assert names == sorted([f"s2s_{pathlib.Path(POLICY).stem}.json", "s2s_other.json"])
+    a, b = (json.loads((tmp_path / n).read_text()) for n in names)
+    assert [e["end_s"] for e in a["episodes"]] == [e["end_s"] for e in b["episodes"]]  # same file, same seeds
 
 
 def test_an_episode_that_never_reaches_policy_is_a_failure(harness, monkeypatch):
