@@ -15,6 +15,7 @@ import pathlib
 import sys
 import threading
 import time
+import traceback
 from typing import Any, Callable
 
 REPO = pathlib.Path(__file__).resolve().parents[2]
@@ -145,6 +146,8 @@ class Probe:
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)
         self._subs: dict[Stream, Any] = {}
+        self._closing = False
+        self._error: str | None = None
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self._spin, name="probe", daemon=True)
@@ -153,8 +156,15 @@ class Probe:
     def _spin(self) -> None:
         try:
             self.executor.spin()
-        except Exception:  # the context shut down under the executor at close()
-            pass
+        except Exception:  # at close() the context shuts down under the executor: expected then, a fault before
+            if not self._closing:
+                self._error = traceback.format_exc()
+
+    def check_alive(self) -> None:
+        """A probe whose executor stopped receives nothing more: say so instead of timing out on a silent topic."""
+        if not self._closing and not self._thread.is_alive():
+            raise AssertionError("the probe's executor thread stopped"
+                                 + (f":\n{self._error}" if self._error else " (spin returned)"))
 
     def subscribe(self, msg_type, topic: str, qos) -> Stream:
         stream = Stream(topic)
@@ -189,6 +199,7 @@ class Probe:
         return {info.node_name for info in self.node.get_publishers_info_by_topic(topic)}
 
     def close(self) -> None:
+        self._closing = True
         self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
@@ -333,7 +344,25 @@ class Stack:
         return out
 
     def wait(self, predicate, timeout_s: float, what) -> None:
-        wait_until(predicate, timeout_s, what, self.launcher)
+        def checked() -> bool:
+            self.probe.check_alive()
+            return predicate()
+
+        def described() -> str:
+            return f"{what() if callable(what) else what}; probe: {self.probe_report()}"
+
+        wait_until(checked, timeout_s, described, self.launcher)
+
+    def probe_report(self) -> str:
+        """Per standing subscription: messages received and wall seconds since the last one (for timeouts: did
+        one topic go quiet or everything the probe hears?)."""
+        now = time.time()
+        parts = []
+        for stream in (self.clock, self.status, self.episodes, self.commands, self.odom):
+            items = stream.items()
+            age = f"{now - items[-1].rx_wall_s:.1f} s ago" if items else "never"
+            parts.append(f"{stream.topic} {len(items)} msgs, last {age}")
+        return ", ".join(parts)
 
     def wait_mode(self, mode: int, timeout_s: float = 60.0) -> None:
         self.wait(lambda: self.mode() == mode, timeout_s,

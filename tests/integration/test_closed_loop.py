@@ -148,6 +148,16 @@ def test_sim_node_publishes_diagnostics(stack):
                f"a /diagnostics publisher from sim_node (have {stack.probe.publisher_nodes('/diagnostics')})")
 
 
+def test_a_wait_that_times_out_says_what_the_probe_still_hears(stack):
+    with pytest.raises(AssertionError) as info:
+        stack.wait(lambda: False, 0.2, "a condition that never holds")
+    text = str(info.value)
+    assert "a condition that never holds; probe: /clock" in text
+    clock = text.split("/clock ", 1)[1].split(",", 1)[0]
+    assert int(clock.split(" msgs")[0]) > 0  # the running sim's clock reached the probe
+    stack.probe.check_alive()  # still spinning
+
+
 def test_frames_and_message_shapes(stack, sim_config):
     from jumper_msgs.msg import EpisodeStatus, HeightMap
     from nav_msgs.msg import Odometry
