@@ -37,8 +37,11 @@ env:
   # an all-hfield playground (bench/bench_terrain_geoms.py); the heights the robot sees are the same HeightField
   terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0, params: {resolution_m: 0.05, collision: boxes}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
-  # tracks run along +x: command forward progress, start facing it
-  commands: {type: velocity, zero_fraction: 0.0, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],
+  # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
+  # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the
+  # learner fell ~2 s after taking over); stage 1 broke through from balancing in place (half its commands zero).
+  # eval's T3/T4 rows draw moving commands only (eval.py TASK_ZERO_FRACTION).
+  commands: {type: velocity, zero_fraction: 0.25, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],
              ang_vel_z_radps: [-0.2, 0.2], resample_s: 20.0}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
   # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four

@@ -46,15 +46,23 @@ CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
 MAX_EVAL_ENVS = 512
 # The two flat tasks of stage 1 differ by their command (paper Sec. V): T1 balancing holds still on the stance foot
 # (every command zero), T2 upward hopping tracks the stage's velocity commands, which one foot can only do by hopping
-# (every command drawn from the config's ranges). "flat" keeps the config's mix (commands.zero_fraction).
-TASK_ZERO_FRACTION = {"T1_balancing": 1.0, "T2_hopping": 0.0}
+# (every command drawn from the config's ranges). "flat" keeps the config's mix (commands.zero_fraction). The
+# stage-2 terrains are velocity-tracking tasks (paper T3, T4): moving commands only, whatever share of standing
+# episodes the config trains with.
+TASK_ZERO_FRACTION = {"T1_balancing": 1.0, "T2_hopping": 0.0, "T3_rough": 0.0, "T4_slope": 0.0, "T4_stairs": 0.0}
+FLAT_TASKS = ("T1_balancing", "T2_hopping")
 
 
 def task_commands(commands: Any, terrain: str) -> Any:
-    """The stage's CommandConfig for one evaluated task: T1/T2 fix the share of zero commands (TASK_ZERO_FRACTION)."""
+    """The stage's CommandConfig for one evaluated task: T1-T4 fix the share of zero commands (TASK_ZERO_FRACTION)."""
     if terrain in TASK_ZERO_FRACTION and commands.type == "velocity":
         return dataclasses.replace(commands, zero_fraction=TASK_ZERO_FRACTION[terrain])
     return commands
+
+
+def terrain_kinds(terrain: str) -> tuple[str, ...]:
+    """The playground of one evaluated task: () = the trainer's plane (flat, T1, T2), else that one terrain kind."""
+    return () if terrain == "flat" or terrain in FLAT_TASKS else (terrain,)
 
 
 def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, episodes: int = 20,
@@ -70,8 +78,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         raise ValueError(f"--episodes must be in 1..{MAX_EVAL_ENVS}, got {episodes}")
     if not 0 <= level <= 9:
         raise ValueError(f"--level must be in 0..9, got {level}")
-    # T1/T2 are flat ground: the trainer's plane (stage 1 trains on it), with the task's commands
-    kinds = () if terrain == "flat" or terrain in TASK_ZERO_FRACTION else (terrain,)
+    # T1/T2 are flat ground: the trainer's plane (stage 1 trains on it); every task with its own commands
+    kinds = terrain_kinds(terrain)
     env_cfg = dataclasses.replace(
         cfg.env, commands=task_commands(cfg.env.commands, terrain), n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
         terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,

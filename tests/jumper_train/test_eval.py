@@ -61,6 +61,24 @@ def test_t1_evaluates_zero_commands_and_t2_moving_ones(repo_root, small_config):
     assert np.any(speeds["flat"] == 0.0) and np.any(speeds["flat"] > 0.0)
 
 
+def test_stage2_terrains_evaluate_moving_commands_on_their_own_ground(repo_root, small_config):
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+    from jumper_train.eval import task_commands, terrain_kinds
+
+    cfg = small_config(repo_root, 2, n_envs=32).env
+    assert cfg.commands.zero_fraction > 0.0  # stage 2 trains with some standing episodes
+    for task in ("T3_rough", "T4_slope", "T4_stairs"):
+        assert terrain_kinds(task) == (task,)
+        env_cfg = dataclasses.replace(cfg, commands=task_commands(cfg.commands, task),
+                                      terrain=dataclasses.replace(cfg.terrain, kinds=terrain_kinds(task)))
+        env = JumperEnv(env_cfg, 2, seed=5)
+        env.reset()
+        assert np.all(env.command[:, 0] >= 0.2), task  # every episode is asked to move forward
+    assert terrain_kinds("flat") == terrain_kinds("T1_balancing") == terrain_kinds("T2_hopping") == ()
+
+
 def test_levels_parse_lists_and_ranges_and_name_a_bad_one():
     from jumper_train.eval import parse_levels
 
