@@ -77,6 +77,9 @@ env:
     # standing on four feet, the guide window (n0 = 4 patches = 2 s) covers the stand-up, and the learner needs
     # time of its own to settle onto FL. Once the guide is scheduled out, the same 3 s cover its own stand-up.
     - {name: non_stance_foot_contact, params: {grace_steps: 150}}
+    # a time-out (bootstrapped), not a failure: the base within 0.3 m of the playground's edge. Level-0 tiles spawn
+    # 1 m from the -x edge; a learner that hopped back off it fell for the rest of its episode (session 4, below)
+    - {name: out_of_terrain, params: {margin_m: 0.3}}
 # bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
 # iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,

@@ -383,7 +383,14 @@ class JumperEnv:
             command=self.command, goal_w=self.goal_w, goal_half_extents=self.goal_half,
             goal_speed=np.full(self.n, self.cfg.commands.goal_speed_mps), origin_w=self.origin_w,
             terminated=np.zeros(self.n, dtype=bool), succeeded=np.zeros(self.n, dtype=bool),
-            edge_height_m=self._edge_heights(b.foot_pos_w))
+            edge_height_m=self._edge_heights(b.foot_pos_w), terrain_margin_m=self.terrain_margin(b.base_pos_w[:, :2]))
+
+    def terrain_margin(self, xy: np.ndarray) -> np.ndarray:
+        """(N,) distance from xy to the nearest edge of the height field (negative outside; inf on the plane)."""
+        if self.height_field is None:
+            return np.full(xy.shape[0], np.inf)
+        x0, y0, x1, y1 = self.height_field.bounds_xy_m
+        return np.min(np.column_stack((xy[:, 0] - x0, x1 - xy[:, 0], xy[:, 1] - y0, y1 - xy[:, 1])), axis=1)
 
     def _edge_heights(self, foot_pos_w: np.ndarray) -> np.ndarray:
         """Largest |h(p + r e) - h(p)| over four probes at r = 5 cm around each foot: an edge under the foot."""
@@ -406,10 +413,10 @@ class JumperEnv:
         self.episode_step += 1
 
         state = self._state()
-        failed, succeeded, term_hits = self.terminations.compute(state)
+        failed, succeeded, cut, term_hits = self.terminations.compute(state)
         failed |= self.backend.unstable
         succeeded &= ~failed
-        time_out = (self.episode_step >= self.max_episode_steps) & ~failed & ~succeeded
+        time_out = ((self.episode_step >= self.max_episode_steps) | cut) & ~failed & ~succeeded
         state.terminated, state.succeeded = failed, succeeded
         reward, parts = self.rewards.compute(state)
         unstable = self.backend.unstable

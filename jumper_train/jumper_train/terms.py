@@ -58,6 +58,9 @@ class EnvState:
     terminated: np.ndarray          # (N,) bool: failure termination this step
     succeeded: np.ndarray           # (N,) bool: success termination this step (goal / terrain bound reached)
     edge_height_m: np.ndarray       # (N, 4) largest height change within each foot's edge radius
+    # (N,) distance from the base (xy) to the nearest edge of the terrain's height field, negative outside it;
+    # inf on the plane, which has no edge
+    terrain_margin_m: np.ndarray
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,7 +88,7 @@ class TerminationConfig:
 class _Registered:
     fn: Callable
     defaults: dict[str, Any]
-    kind: str = "reward"  # terminations: "failure" or "success"
+    kind: str = "reward"  # terminations: "failure", "success" or "time_out" (ends the episode, bootstrapped)
 
 
 REWARDS: dict[str, _Registered] = {}
@@ -109,7 +112,13 @@ def reward(name: str):
     return deco
 
 
+TERMINATION_KINDS = ("failure", "success", "time_out")
+
+
 def termination(name: str, kind: str = "failure"):
+    if kind not in TERMINATION_KINDS:
+        raise ValueError(f"termination {name!r}: kind {kind!r} not in {TERMINATION_KINDS}")
+
     def deco(fn):
         if name in TERMINATIONS:
             raise ValueError(f"termination term {name!r} registered twice")
@@ -167,7 +176,8 @@ class RewardManager:
 
 
 class TerminationManager:
-    """OR of the configured termination terms, split into failures and successes (time-outs are the env's)."""
+    """OR of the configured termination terms, split into failures, successes and time-outs (the episode is cut,
+    not ended by the policy: its value is bootstrapped, as at the env's own time limit)."""
 
     def __init__(self, terms: tuple[TerminationConfig, ...]):
         self.terms = []
@@ -176,19 +186,18 @@ class TerminationManager:
             self.terms.append((t.name, TERMINATIONS[t.name].kind, TERMINATIONS[t.name].fn, params))
         self.names = [t[0] for t in self.terms]
 
-    def compute(self, s: EnvState) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+    def compute(self, s: EnvState) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """(failed, succeeded, timed_out, hits per term); a failure wins over a success, both over a time-out."""
         n = s.base_pos_w.shape[0]
-        failed = np.zeros(n, dtype=bool)
-        succeeded = np.zeros(n, dtype=bool)
+        out = {kind: np.zeros(n, dtype=bool) for kind in TERMINATION_KINDS}
         parts = {}
         for name, kind, fn, params in self.terms:
             hit = np.asarray(fn(s, **params), dtype=bool)
             parts[name] = hit
-            if kind == "failure":
-                failed |= hit
-            else:
-                succeeded |= hit
-        return failed, succeeded & ~failed, parts
+            out[kind] |= hit
+        failed = out["failure"]
+        succeeded = out["success"] & ~failed
+        return failed, succeeded, out["time_out"] & ~failed & ~succeeded, parts
 
 
 def validate_terms(rewards: tuple[TermConfig, ...], terminations: tuple[TerminationConfig, ...]) -> None:
@@ -420,6 +429,15 @@ def fell_in_pit(s: EnvState, min_z_m: float = -0.3):
     """World base z below min_z_m: fallen into a gap or the stone pit (tops are at z 0), even if it landed on its
     feet on the pit floor where the height above the terrain looks normal."""
     return s.base_pos_w[:, 2] < min_z_m
+
+
+@termination("out_of_terrain", kind="time_out")
+def out_of_terrain(s: EnvState, margin_m: float = 0.3):
+    """The base came within margin_m of the terrain's edge: the episode is cut as a time-out, as IsaacLab's
+    terrain_out_of_bounds. Past the edge there is nothing to stand on; a robot that hopped off it fell for the rest
+    of its episode (stage-2 session-4 run: falls at 100 m/s, lin_vel_z penalties of -1e4 per episode). Level-0
+    tiles spawn 1 m from their -x edge, so the margin must stay well below that."""
+    return s.terrain_margin_m < margin_m
 
 
 @termination("goal_reached", kind="success")

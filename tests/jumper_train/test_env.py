@@ -97,3 +97,27 @@ def test_settled_stand_fraction_is_checked():
 
     with pytest.raises(ConfigError, match="settled_stand_fraction"):
         InitConfig(settled_stand_fraction=1.5)
+
+
+def test_leaving_the_terrain_cuts_the_episode_as_a_time_out(repo_root, small_config):
+    """Near the playground's edge the episode is cut (bootstrapped), not failed: past it the robot would fall
+    for the rest of its episode."""
+    cfg = small_config(repo_root, 2, n_envs=4)
+    assert "out_of_terrain" in [t.name for t in cfg.env.terminations]
+    env = JumperEnv(dataclasses.replace(cfg.env, init=dataclasses.replace(
+        cfg.env.init, random_initial_episode_step=False, settled_stand_fraction=0.0)), 2, seed=3)
+    env.reset()
+    x0, y0, x1, y1 = env.height_field.bounds_xy_m
+    qpos = env.backend.qpos
+    root = env.backend.index.root_qpos
+    qpos[0, root:root + 2] = (x0 + 0.2, 0.5 * (y0 + y1))  # inside the 0.3 m margin of the x edge
+    qpos[0, root + 2] = env.terrain_height(qpos[0, root:root + 2][None])[0] + 0.3
+    env.backend.set_state(np.array([0]), qpos[[0]])
+    assert env.terrain_margin(env.backend.base_pos_w[:, :2])[0] == pytest.approx(0.2, abs=0.05)
+    result = env.step(np.zeros((4, 12)))
+    assert result.time_out[0] and not result.done[1:].any()  # the spawns (1 m from the edge) are not cut
+    (record,) = result.episodes
+    assert record["time_out"] and not record["failed"] and "out_of_terrain" in record["ended_by"]
+    assert record["terms"]["termination"] == 0.0  # no failure penalty for being cut
+    flat = JumperEnv(small_config(repo_root, 1, n_envs=2).env, 1, seed=0)
+    assert np.isinf(flat.terrain_margin(np.zeros((2, 2)))).all()  # the plane has no edge
