@@ -4,7 +4,7 @@ stage: 2
 iterations: 3000
 seed: 1
 checkpoint_every_s: 300
-snapshot_every_iterations: 250   # also export policy_itNNNNN.onnx every 250 iterations (runs/.../snapshots)
+snapshot_every_iterations: 250   # every 250 iterations: snapshots/policy_itNNNNN.onnx + checkpoint_itNNNNN.pt
 env:
   n_envs: 512
   n_threads: 2

@@ -189,7 +189,7 @@ class TrainConfig:
     jumpstart: JumpStartConfig = JumpStartConfig()
     checkpoint_every_s: float = 300.0
     # every K iterations the learner's deterministic policy is also exported to <out>/snapshots/policy_itNNNNN.onnx
-    # (contract inside, ~0.2 MB each; 0 = off). Checkpoints that train equally well can differ in sim2sim (stage 1:
+    # (contract inside, ~0.2 MB) beside a resumable checkpoint_itNNNNN.pt (~12 MB); 0 = off. Checkpoints that train equally well can differ in sim2sim (stage 1:
     # 5022 passed, 5221 and 5821 failed at 3.5-5 ms latency), so the pick needs more than the last checkpoint.
     snapshot_every_iterations: int = 0
     # torch intra-op threads for inference and the PPO update. 1 by default: on 2 shared cores OpenMP threads that

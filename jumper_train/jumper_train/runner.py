@@ -7,6 +7,7 @@ import copy
 import dataclasses
 import json
 import pathlib
+import shutil
 import signal
 import time
 
@@ -192,12 +193,16 @@ class Runner:
         return path
 
     def export_snapshot(self) -> pathlib.Path:
-        """The current deterministic policy as <out>/snapshots/policy_itNNNNN.onnx, for picking by eval/sim2sim."""
+        """The current deterministic policy as <out>/snapshots/policy_itNNNNN.onnx, for picking by eval/sim2sim,
+        and the resumable checkpoint of the same iteration beside it (checkpoint_itNNNNN.pt), so a run can be
+        continued from a picked snapshot, e.g. one from before a collapse."""
         from .export import export_policy
 
         module = copy.deepcopy(self.policy.policy_module())
         path = self.out_dir / "snapshots" / f"policy_it{self.iteration:05d}.onnx"
-        return export_policy(module, self.export_contract(), path)
+        export_policy(module, self.export_contract(), path)
+        shutil.copyfile(self.checkpoint(), path.with_name(f"checkpoint_it{self.iteration:05d}.pt"))
+        return path
 
     def _restore(self, ckpt: dict) -> list[dict]:
         self.policy.load_state_dict(ckpt["policy"])

@@ -59,6 +59,10 @@ def test_snapshots_export_the_policy_of_their_iteration(repo_root, tmp_path, sma
     snaps = sorted((tmp_path / "snapshots").glob("*.onnx"))
     assert [p.name for p in snaps] == ["policy_it00002.onnx", "policy_it00004.onnx"]
     assert [read_from_onnx(p).provenance.iteration for p in snaps] == [2, 4]
+    assert sorted(p.name for p in (tmp_path / "snapshots").glob("*.pt")) == ["checkpoint_it00002.pt",
+                                                                              "checkpoint_it00004.pt"]
+    import torch
+    assert torch.load(tmp_path / "snapshots" / "checkpoint_it00002.pt", weights_only=False)["iteration"] == 2
     # the last snapshot is the policy the final checkpoint holds; the first one is an older, different policy
     final = export_run(checkpoint, tmp_path / "final.onnx")
     obs = np.random.default_rng(3).standard_normal((16, read_from_onnx(final).obs_dim)).astype(np.float32)
