@@ -191,6 +191,13 @@ class HeightField:
         x0, y0, x1, y1 = self.bounds_xy_m
         return (xy[..., 0] >= x0) & (xy[..., 0] <= x1) & (xy[..., 1] >= y0) & (xy[..., 1] <= y1)
 
+    def edge_distance(self, xy_world: np.ndarray) -> np.ndarray:
+        """Distance (m) from points (..., 2) to the nearest edge of the grid: positive on it, negative outside
+        (`contains` is edge_distance >= 0)."""
+        xy = np.asarray(xy_world, dtype=np.float64)
+        x0, y0, x1, y1 = self.bounds_xy_m
+        return np.minimum(np.minimum(xy[..., 0] - x0, x1 - xy[..., 0]), np.minimum(xy[..., 1] - y0, y1 - xy[..., 1]))
+
     def to_mjcf_params(self, base_depth_m: float = 0.1) -> HFieldParams:
         """The hfield asset (nrow, ncol, size, normalised data) and geom position that reproduce this field."""
         if not base_depth_m > 0.0:

@@ -389,8 +389,7 @@ class JumperEnv:
         """(N,) distance from xy to the nearest edge of the height field (negative outside; inf on the plane)."""
         if self.height_field is None:
             return np.full(xy.shape[0], np.inf)
-        x0, y0, x1, y1 = self.height_field.bounds_xy_m
-        return np.min(np.column_stack((xy[:, 0] - x0, x1 - xy[:, 0], xy[:, 1] - y0, y1 - xy[:, 1])), axis=1)
+        return self.height_field.edge_distance(xy)
 
     def _edge_heights(self, foot_pos_w: np.ndarray) -> np.ndarray:
         """Largest |h(p + r e) - h(p)| over four probes at r = 5 cm around each foot: an edge under the foot."""
