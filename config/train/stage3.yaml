@@ -84,7 +84,13 @@ dense_rewards:
 # iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
       learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0,
-      bf16_autocast: true, critic_on_guide_steps: true}
+      bf16_autocast: true, critic_on_guide_steps: true,
+      # ours (jumper_train/ppo.py): the actor also clones the guide on its steps, so the start it learns is the
+      # guide's. Plain JumpER (0) lost stage 2's start at the hand-over: the stage-1 guide's first 2-3 steps are
+      # kicks of up to 6 x action_scale that the learner, trained only after them, never found (card). Switched
+      # on mid-run at 0.5 it wrecked the stage-2 policy in 5 iterations (success 100 -> 2 %, the cloning gradient
+      # swamped PPO's); at 0.05 success dipped to ~10 % and was back at 80-100 % within 35 iterations
+      guide_imitation_coef: 0.05}
 # [256, 128, 64] instead of rsl_rl/IsaacLab's [512, 256, 128]: on 2 CPU cores one PPO update of 12.8k samples
 # took 1.0 s instead of 4.5 s (measured, /tmp bench with 2 torch threads), and the update dominates an iteration.
 network: {actor_hidden: [256, 128, 64], critic_hidden: [256, 128, 64], activation: elu, init_noise_std: 1.0}
@@ -97,5 +103,7 @@ jumpstart:
   # N = 512). Edit m_paper_iterations to drop faster on a short budget.
   m_paper_iterations: 300
   n_paper_envs: 4096
-  # the last patch shrinks one env step at a time over K iterations instead of going at once (stage 1's config)
-  final_patch_decay_iterations: 1600
+  # the last patch shrinks one env step at a time over K iterations instead of going at once (stage 1's config).
+  # 2500, not stage 1's 1600: the stage-2 run lost its start at one step per 40 iterations (K = 1000, success
+  # 87 % -> 0 % below 3 guide steps) and took the hand-over at one step per 100 (K = 2500; models/policies/stage2)
+  final_patch_decay_iterations: 2500

@@ -4,6 +4,12 @@ Guide actions are off-policy for the learner (they come from a different, frozen
 ratios are meaningless: guide-step samples are excluded from the clipped surrogate, the entropy bonus, the KL
 estimate and the advantage statistics. Their returns are still real returns of the mixed policy's states, so the
 critic may learn from them (`critic_on_guide_steps`).
+
+Ours, not the paper's: `guide_imitation_coef` > 0 adds a behaviour-cloning term on the guide-step samples, the
+mean squared difference (per action dim) between the learner's action mean and the guide's executed action. Plain
+JumpER trains the actor only on its own steps, so the first steps of an episode (the guide's start) reach the actor
+only as the guide's window shrinks onto them; the stage-2 run lost a start made of a few large, precise kicks that
+way (models/policies/stage2, card). Cloning them while the guide still does them hands the start over with it.
 """
 from __future__ import annotations
 
@@ -35,6 +41,7 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     normalize_advantages: bool = True
     critic_on_guide_steps: bool = True
+    guide_imitation_coef: float = 0.0  # behaviour cloning on guide steps (module docstring); 0 = the paper's JumpER
     # Run the update's matrix products in bfloat16 (CPU autocast; AMX/AVX512-BF16 make it ~1.7x faster here).
     # Off by default: it keeps rsl_rl's fp32 numerics. On, the new-policy means carry ~0.4 % relative error, i.e.
     # importance ratios of 1 +- ~0.01 at the first epoch, well inside the 0.2 clip.
@@ -47,6 +54,8 @@ class PPOConfig:
             raise ValueError("ppo.n_epochs and ppo.n_minibatches must be >= 1")
         if not 0 < self.gamma <= 1 or not 0 <= self.lam <= 1:
             raise ValueError("ppo.gamma must be in (0, 1] and ppo.lam in [0, 1]")
+        if self.guide_imitation_coef < 0.0:
+            raise ValueError(f"ppo.guide_imitation_coef must be >= 0, got {self.guide_imitation_coef}")
 
 
 def masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -84,6 +93,8 @@ class PPO:
         self.normalize_advantages(storage)
         sums = {"loss/surrogate": 0.0, "loss/value": 0.0, "loss/entropy": 0.0, "loss/kl": 0.0,
                 "train/learning_rate_mean": 0.0}
+        if cfg.guide_imitation_coef > 0.0:
+            sums["loss/guide_imitation"] = 0.0
         n_updates = 0
         for mb in storage.minibatches(cfg.n_minibatches, cfg.n_epochs, generator):
             with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16_autocast):
@@ -121,6 +132,11 @@ class PPO:
             entropy_mean = masked_mean(entropy, mask)
 
             loss = surrogate_loss + cfg.value_coef * value_loss - cfg.entropy_coef * entropy_mean
+            if cfg.guide_imitation_coef > 0.0:
+                guide_mask = 1.0 - mask
+                imitation = masked_mean((new_mean - mb.actions).square().mean(-1), guide_mask)
+                loss = loss + cfg.guide_imitation_coef * imitation
+                sums["loss/guide_imitation"] += imitation.item()
             self.optimizer.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(self.policy.parameters(), cfg.max_grad_norm)

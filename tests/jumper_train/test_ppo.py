@@ -1,3 +1,4 @@
+import pytest
 import torch
 
 from jumper_train.gae import compute_gae
@@ -61,6 +62,30 @@ def test_critic_learns_from_guide_steps():
     p.update(make_storage(0, 0.0, mask), torch.Generator().manual_seed(1))
     assert any(not torch.allclose(a, b) for a, b in zip(before, p.policy.critic.parameters()))
     assert all(torch.allclose(a, b) for a, b in zip(actor_before, p.policy.actor.parameters()))
+
+
+def test_guide_imitation_pulls_the_actor_towards_the_guide():
+    """With guide_imitation_coef > 0 the actor's mean on guide-step observations moves towards the guide's actions
+    (an all-guide batch: no surrogate, so only the imitation term moves the actor), and the loss is reported."""
+    torch.manual_seed(3)
+    p = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(schedule="fixed", guide_imitation_coef=1.0))
+    s = make_storage(0, 0.0, torch.zeros(T, N))
+    s.actions.fill_(0.7)
+    obs = s.obs.reshape(-1, OBS)
+    with torch.no_grad():
+        before = (p.policy.action_mean(obs) - 0.7).square().mean().item()
+    out = {}
+    for _ in range(20):
+        out = p.update(s, torch.Generator().manual_seed(1))
+    with torch.no_grad():
+        after = (p.policy.action_mean(obs) - 0.7).square().mean().item()
+    assert after < 0.2 * before, (before, after)
+    assert 0.0 <= out["loss/guide_imitation"] < before
+
+
+def test_guide_imitation_needs_a_non_negative_coefficient():
+    with pytest.raises(ValueError, match="guide_imitation_coef"):
+        PPOConfig(guide_imitation_coef=-0.1)
 
 
 def test_ppo_improves_a_one_step_bandit():
