@@ -121,3 +121,30 @@ def test_leaving_the_terrain_cuts_the_episode_as_a_time_out(repo_root, small_con
     assert record["terms"]["termination"] == 0.0  # no failure penalty for being cut
     flat = JumperEnv(small_config(repo_root, 1, n_envs=2).env, 1, seed=0)
     assert np.isinf(flat.terrain_margin(np.zeros((2, 2)))).all()  # the plane has no edge
+
+
+def test_stage3_spawns_keep_the_first_pit_out_of_the_guides_view(repo_root, small_config):
+    """Stage 3's guide is the stage-2 policy, which never saw a pit (T3/T4): its kick-up failed whenever one was in
+    its body heightmap. From every stage-3 spawn the ground stays flat for the grid's reach (half its length) plus
+    the 1 m the guide moves during its window, and a pit does lie beyond that (the terrain is not trivial)."""
+    cfg = small_config(repo_root, 3, n_envs=8)
+    env = JumperEnv(dataclasses.replace(cfg.env, init=dataclasses.replace(
+        cfg.env.init, random_initial_episode_step=False)), 3, seed=0)
+    grid = cfg.env.height_grid_body
+    reach = 0.5 * (grid.rows - 1) * grid.resolution_m + 1.0
+    half_width = 0.5 * (grid.cols - 1) * grid.resolution_m
+    checked = 0
+    for kind in range(len(cfg.env.terrain.kinds)):
+        for level in range(cfg.env.curriculum.n_levels):
+            env.kind_ids[:] = kind
+            env.curriculum.levels[:] = level
+            env._reset_envs(np.arange(env.n))
+            spawn = env.origin_w[0, :2]
+            xs, ys = np.meshgrid(np.arange(-0.8, reach, 0.025), np.arange(-half_width, half_width + 1e-9, 0.025))
+            near = env.terrain_height(np.stack([spawn[0] + xs, spawn[1] + ys], -1))
+            assert near.min() > -0.05, (cfg.env.terrain.kinds[kind], level, near.min())
+            ahead = env.terrain_height(np.stack([spawn[0] + np.arange(reach, 4.0, 0.025),
+                                                 np.full(int(np.ceil((4.0 - reach) / 0.025)), spawn[1])], -1))
+            assert ahead.min() < -0.5
+            checked += 1
+    assert checked == 2 * cfg.env.curriculum.n_levels
