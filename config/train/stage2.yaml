@@ -41,8 +41,13 @@ env:
   # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the
   # learner fell ~2 s after taking over); stage 1 broke through from balancing in place (half its commands zero).
   # eval's T3/T4 rows draw moving commands only (eval.py TASK_ZERO_FRACTION).
+  # heading control (IsaacLab's heading command): the tiles run along +x, so a heading target near +x sends the
+  # robot over the rough patch, the ridge or the stair hill; the yaw rate is a feedback on the heading error. With
+  # free yaw-rate commands (iterations 0-5131) the heading drifted and robots hopped in circles on the start
+  # platform while "tracking" their speed in their own heading frame (card)
   commands: {type: velocity, zero_fraction: 0.25, lin_vel_x_mps: [0.2, 0.5], lin_vel_y_mps: [0.0, 0.0],
-             ang_vel_z_radps: [-0.2, 0.2], resample_s: 20.0}
+             ang_vel_z_radps: [-0.5, 0.5], heading_control: true, heading_rad: [-0.3, 0.3], heading_stiffness: 0.5,
+             resample_s: 20.0}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
   # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four
   # of every five iterations held guide steps only (stage-1 run of session 2, iterations 0-240).

@@ -59,13 +59,20 @@ class CommandConfig:
     resample_s: float = 10.0
     goal_speed_mps: float = 0.5          # v_cmd of the goal reward; also the speed of the guide's velocity command
     heading_gain: float = 1.0            # guide's yaw-rate command = gain * yaw error to the goal (goal mode)
+    # heading control (velocity mode, IsaacLab's heading command): each resample draws a world heading from
+    # heading_rad, and every step the yaw-rate command is clip(heading_stiffness * heading error, ang_vel_z_radps)
+    heading_control: bool = False
+    heading_rad: tuple[float, float] = (0.0, 0.0)
+    heading_stiffness: float = 0.5
 
     def __post_init__(self):
         if self.type not in ("velocity", "goal"):
             raise ConfigError(f"commands.type {self.type!r} must be 'velocity' or 'goal'")
         if not 0.0 <= self.zero_fraction <= 1.0:
             raise ConfigError("commands.zero_fraction must be in [0, 1]")
-        for name in ("lin_vel_x_mps", "lin_vel_y_mps", "ang_vel_z_radps"):
+        if self.heading_stiffness <= 0:
+            raise ConfigError(f"commands.heading_stiffness must be > 0, got {self.heading_stiffness}")
+        for name in ("lin_vel_x_mps", "lin_vel_y_mps", "ang_vel_z_radps", "heading_rad"):
             lo, hi = getattr(self, name)
             if lo > hi:
                 raise ConfigError(f"commands.{name}: low {lo} > high {hi}")

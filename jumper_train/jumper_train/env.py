@@ -42,13 +42,21 @@ def _grid(cfg: GridConfig | None) -> GridSpec | None:
     return None if cfg is None else GridSpec(cfg.rows, cfg.cols, cfg.resolution_m, cfg.offset_x_m, cfg.offset_y_m)
 
 
-def progress_along_command(vel_h_xy: np.ndarray, cmd_xy: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """One step of a velocity episode's progress: (distance made good along the commanded direction, commanded
-    distance), both in the heading frame the command lives in; (N, 2) inputs, (N,) outputs. Velocity success
-    compares their sums rather than the straight-line displacement from the start, which a yaw-rate command makes
-    meaningless (0.5 rad/s over 10 s turns the path through a 5 rad arc, whose chord is 0.24 of its length)."""
+def progress_along_command(vel_w_xy: np.ndarray, cmd_xy: np.ndarray, path_yaw: np.ndarray,
+                           dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of a velocity episode's progress: (distance made good along the commanded path, commanded
+    distance); (N, 2) world velocity and heading-frame command, (N,) path_yaw, (N,) outputs.
+
+    The commanded path is where a robot that tracked its command exactly would go: the heading-frame command turned
+    to the world by path_yaw, the commanded heading (the spawn yaw integrating the yaw-rate command, or the target
+    of heading control). Velocity success compares the sums rather than the straight-line displacement, which a
+    yaw-rate command makes meaningless (0.5 rad/s over 10 s turns the path through a 5 rad arc, whose chord is 0.24
+    of its length); and it measures in the world rather than in the robot's own heading frame, where a robot whose
+    heading drifts (one that hops in circles) still makes good every metre of a forward command."""
+    c, s = np.cos(path_yaw), np.sin(path_yaw)
+    cmd_w = np.column_stack((c * cmd_xy[:, 0] - s * cmd_xy[:, 1], s * cmd_xy[:, 0] + c * cmd_xy[:, 1]))
     speed = np.linalg.norm(cmd_xy, axis=1)
-    along = np.sum(vel_h_xy * cmd_xy, axis=1) / np.maximum(speed, 1e-9)
+    along = np.sum(vel_w_xy * cmd_w, axis=1) / np.maximum(speed, 1e-9)
     return along * dt, speed * dt
 
 
@@ -163,6 +171,9 @@ class JumperEnv:
         self.prev_joint_vel = np.zeros((self.n, j))
         self.command = np.zeros((self.n, 3))
         self.command_timer = np.zeros(self.n)
+        # the commanded heading (rad, world): integrates the yaw-rate command, or holds heading control's target
+        self.command_heading = np.zeros(self.n)
+        self.command_standing = np.zeros(self.n, dtype=bool)  # this command is a zero command (T1-style stand)
         self.origin_w = np.zeros((self.n, 3))
         self.goal_w = np.zeros((self.n, 2))
         self.goal_half = np.zeros((self.n, 2))
@@ -268,6 +279,7 @@ class JumperEnv:
         self.goal_w[ids] = goal_xy
         self.goal_half[ids] = goal_half
         self.goal_start_dist[ids] = np.maximum(np.linalg.norm(goal_xy - xy, axis=1), 1e-6)
+        self.command_heading[ids] = yaw
         self._resample_commands(ids)
         for v in self.episode_sums.values():
             v[ids] = 0.0
@@ -294,9 +306,22 @@ class JumperEnv:
         if c.type == "velocity":
             cmd = np.column_stack((self.rng.uniform(*c.lin_vel_x_mps, size=k), self.rng.uniform(*c.lin_vel_y_mps, size=k),
                                    self.rng.uniform(*c.ang_vel_z_radps, size=k)))
-            cmd[self.rng.random(k) < c.zero_fraction] = 0.0
+            standing = self.rng.random(k) < c.zero_fraction
+            cmd[standing] = 0.0
             self.command[ids] = cmd
+            self.command_standing[ids] = standing
+            if c.heading_control:
+                self.command_heading[ids] = self.rng.uniform(*c.heading_rad, size=k)
+                self._heading_control(ids)
         self.command_timer[ids] = c.resample_s
+
+    def _heading_control(self, ids: np.ndarray) -> None:
+        """Heading control (IsaacLab's heading command): the yaw-rate command steers towards the commanded heading,
+        wz = clip(stiffness * wrapped heading error, ang_vel_z range); standing envs keep a zero command."""
+        c = self.cfg.commands
+        err = np.angle(np.exp(1j * (self.command_heading[ids] - heading_yaw(self.backend.base_quat_wxyz[ids]))))
+        wz = np.clip(c.heading_stiffness * err, *c.ang_vel_z_radps)
+        self.command[ids, 2] = np.where(self.command_standing[ids], 0.0, wz)
 
     # ------------------------------------------------------------------------------------------------- step
     def heading(self) -> np.ndarray:
@@ -443,6 +468,11 @@ class JumperEnv:
         self.command_timer -= self.dt
         due = np.flatnonzero(self.command_timer <= 0.0)
         self._resample_commands(due)
+        if self.cfg.commands.type == "velocity":
+            if self.cfg.commands.heading_control:
+                self._heading_control(np.arange(self.n))
+            else:
+                self.command_heading += self.command[:, 2] * self.dt
         obs, critic_obs = self._observe()
         return StepResult(obs, critic_obs, reward, done, time_out, terminal_critic, parts, episodes)
 
@@ -467,7 +497,8 @@ class JumperEnv:
         pitched = s.body_x_w[:, 2] <= -np.sin(np.radians(mc.hold_min_pitch_deg))
         m["hold_steps"] += in_window
         m["hold_ok"] += in_window & pitched & np.all(air[:, REAR_FEET], axis=1)
-        along, commanded = progress_along_command(s.base_lin_vel_h[:, :2], s.command[:, :2], self.dt)
+        along, commanded = progress_along_command(s.base_lin_vel_w[:, :2], s.command[:, :2], self.command_heading,
+                                                  self.dt)
         m["progress_m"] += along
         m["commanded_m"] += commanded
 
@@ -518,7 +549,7 @@ class JumperEnv:
     # ------------------------------------------------------------------------------------------ checkpoints
     _BUFFERS = ("episode_step", "initial_episode_step", "action", "last_action", "last_last_action",
                 "prev_joint_vel", "command", "command_timer", "origin_w", "goal_w", "goal_half", "goal_start_dist",
-                "episode_return", "kind_ids", "latency_substeps")
+                "episode_return", "kind_ids", "latency_substeps", "command_heading", "command_standing")
 
     def state_dict(self) -> dict[str, Any]:
         """Everything --resume needs to continue exactly: physics state, episode buffers, curriculum, RNG."""

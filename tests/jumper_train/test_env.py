@@ -45,20 +45,65 @@ def test_latency_of_a_whole_control_period_is_rejected(repo_root, small_config):
 
 def test_progress_follows_the_commanded_direction_on_a_turning_path():
     """A robot tracking (0.4 m/s forward, 0.5 rad/s yaw) perfectly for 10 s drives a 5 rad arc: its straight-line
-    displacement is a quarter of the commanded distance, its progress along the command all of it."""
+    displacement is a quarter of the commanded distance, its progress along the commanded path all of it."""
     dt, steps = 0.02, 500
-    cmd = np.array([[0.4, 0.0], [0.4, 0.0], [0.3, -0.3], [0.0, 0.0]])
-    vel_h = np.array([[0.4, 0.0], [-0.4, 0.0], [0.3, 0.0], [0.2, 0.1]])  # tracked, backwards, half sideways, idle
+    cmd = np.array([[0.4, 0.0, 0.5], [0.4, 0.0, 0.5], [0.3, -0.3, 0.0], [0.0, 0.0, 0.0]])
     along = commanded = 0.0
-    yaw, xy = 0.0, np.zeros(2)
+    yaw = np.zeros(4)        # the robots' headings: they turn as commanded
+    path_yaw = np.zeros(4)   # the commanded heading
+    xy = np.zeros(2)
     for _ in range(steps):
-        a, c = progress_along_command(vel_h, cmd, dt)
-        along, commanded = along + a, commanded + c
-        xy += dt * 0.4 * np.array([np.cos(yaw), np.sin(yaw)])  # env 0's world path
-        yaw += dt * 0.5
+        vel_h = np.array([[0.4, 0.0], [-0.4, 0.0], [0.3, 0.0], [0.2, 0.1]])  # tracked, backwards, half sideways, idle
+        c, s = np.cos(yaw), np.sin(yaw)
+        vel_w = np.column_stack((c * vel_h[:, 0] - s * vel_h[:, 1], s * vel_h[:, 0] + c * vel_h[:, 1]))
+        a, m = progress_along_command(vel_w, cmd[:, :2], path_yaw, dt)
+        along, commanded = along + a, commanded + m
+        xy += dt * vel_w[0]
+        yaw += dt * cmd[:, 2]
+        path_yaw += dt * cmd[:, 2]
     np.testing.assert_allclose(commanded, [4.0, 4.0, 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9)
-    np.testing.assert_allclose(along, [4.0, -4.0, 0.5 * 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9)
-    assert np.linalg.norm(xy) < 0.25 * commanded[0]  # what the old displacement rule would have compared
+    np.testing.assert_allclose(along, [4.0, -4.0, 0.5 * 0.3 * np.sqrt(2) * 10, 0.0], rtol=1e-9, atol=1e-9)
+    assert np.linalg.norm(xy) < 0.25 * commanded[0]  # what a displacement rule would have compared
+
+
+def test_progress_is_not_fooled_by_a_drifting_heading():
+    """Told to go straight (no yaw rate), a robot that tracks the speed in its own heading frame while its heading
+    drifts 0.5 rad/s hops in circles: in its heading frame it made good all 10 m, along the commanded path ~0."""
+    dt, steps = 0.02, 1000
+    along = commanded = 0.0
+    yaw = np.zeros(1)
+    for _ in range(steps):
+        vel_w = 0.5 * np.column_stack((np.cos(yaw), np.sin(yaw)))
+        a, m = progress_along_command(vel_w, np.array([[0.5, 0.0]]), np.zeros(1), dt)
+        along, commanded = along + a, commanded + m
+        yaw = yaw + 0.5 * dt
+    assert commanded[0] == pytest.approx(10.0)
+    assert abs(along[0]) < 0.1 * commanded[0]
+
+
+def test_heading_control_steers_the_yaw_rate_command_towards_the_target(repo_root, small_config):
+    """commands.heading_control: the yaw-rate command is stiffness x heading error, clipped to the yaw-rate range,
+    redone every step; standing (zero-command) envs keep a zero command; a checkpoint round-trips the target."""
+    cfg = small_config(repo_root, 2, n_envs=6)
+    commands = dataclasses.replace(cfg.env.commands, heading_control=True, heading_rad=(0.5, 0.5),
+                                   heading_stiffness=0.5, ang_vel_z_radps=(-0.2, 0.2), zero_fraction=0.0)
+    env = JumperEnv(dataclasses.replace(cfg.env, commands=commands, init=dataclasses.replace(
+        cfg.env.init, random_initial_episode_step=False, yaw_range_rad=0.0)), 2, seed=3)
+    env.reset()
+    np.testing.assert_allclose(env.command_heading, 0.5)
+    np.testing.assert_allclose(env.command[:, 2], 0.2)      # 0.5 * 0.5 rad = 0.25, clipped to 0.2
+    env.command_heading[:] = 0.1 + env.heading()
+    env.command_standing[0] = True
+    env.step(np.zeros((6, 12)))
+    err = np.angle(np.exp(1j * (env.command_heading - env.heading())))
+    np.testing.assert_allclose(env.command[1:, 2], 0.5 * err[1:], atol=1e-9)
+    assert env.command[0, 2] == 0.0
+    state = env.state_dict()
+    other = JumperEnv(dataclasses.replace(cfg.env, commands=commands), 2, seed=9)
+    other.load_state_dict(state)
+    np.testing.assert_array_equal(other.command_heading, env.command_heading)
+    with pytest.raises(ConfigError, match="heading_stiffness"):
+        dataclasses.replace(commands, heading_stiffness=0.0)
 
 
 def test_settled_stand_starts_where_the_controller_hands_over(repo_root, small_config):
