@@ -39,9 +39,11 @@ env:
   # 4 m start platforms, not the terrain default's 2 m: the spawn is at the platform's centre, and with the first
   # pit 1 m ahead it entered the body heightmap (0.8 m ahead) within the guide's window. The stage-2 guide never saw
   # a pit (T3/T4): with one in view its kick-up failed at ~1.1 s (illegal contact) in 64 of 64 level-0 episodes;
-  # with 4 m, 4 of 64 ended within 3 s (tests/jumper_train/test_env.py checks the pit stays out of view)
+  # with 4 m, 4 of 64 ended within 3 s (tests/jumper_train/test_env.py checks the pit stays out of view). 10 m
+  # tiles keep the default tiles' 5 m of gaps or stones between the platform and the 1 m goal strip.
   terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true,
-            params: {tile_size_y_m: 4.0, collision: boxes, gap: {start_platform_m: 4.0}, stones: {start_platform_m: 4.0}}}
+            params: {tile_size_x_m: 10.0, tile_size_y_m: 4.0, collision: boxes, gap: {start_platform_m: 4.0},
+                     stones: {start_platform_m: 4.0}}}
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
   commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5]}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
