@@ -54,7 +54,10 @@ env:
   # half the episodes from the controller's settled hand-over, as stage 1 (its config says why)
   init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: true, settled_stand_fraction: 0.5}
   rewards:
-    - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.5}}
+    # std 0.25, not IsaacLab's 0.5 (sized for commands up to 1-2 m/s): at our 0.2-0.5 m/s a robot hopping at 60 %
+    # of its command still earned 0.92 of the term (T_vel 0.94 in training) and made good too little of the
+    # commanded path to pass (iterations 5131-5850, stage-2 card); with 0.25 the same robot earns 0.73
+    - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.25}}
     - {name: track_ang_vel_exp, weight: 0.5, params: {std: 0.5}}
     - {name: termination, weight: -200.0}
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
