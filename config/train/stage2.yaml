@@ -35,7 +35,11 @@ env:
   # 5 cm heightfield cells: T3/T4 need no finer grid, and mj_step is 2-3x cheaper than at 2.5 cm (bench/RESULTS.md)
   # collision boxes for the flat pieces (stairs, slopes; rough ground stays an hfield): 1.4-2.3x the env-steps/s of
   # an all-hfield playground (bench/bench_terrain_geoms.py); the heights the robot sees are the same HeightField
-  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0, params: {resolution_m: 0.05, collision: boxes}}
+  # border_m: 3 m of flat ground around the playground (IsaacLab's border). Without it 17-21 % of the episodes at
+  # levels 0-1 were cut by out_of_terrain (iterations 6800-7148): the level-0 spawn is 1 m from the -x edge and
+  # the outer kinds have the field's y edges beside them. The tiles do not move (a resumed run keeps its places).
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0,
+            params: {resolution_m: 0.05, collision: boxes, border_m: 3.0}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
   # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the

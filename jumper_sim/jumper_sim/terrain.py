@@ -349,6 +349,9 @@ class TerrainConfig:
     resolution_m 0.025: 12.5 cm stones get 5 cells of flat top (bench/bench_heightmap.py measures the mj_step cost).
     pit_depth_m: depth of gaps and of the pit under stepping stones, deep enough that a fall ends the episode.
     base_depth_m: thickness of MuJoCo's solid hfield base below the lowest point.
+    border_m: flat ground (height 0, the tiles' start level) around a playground, as IsaacLab's border_width: a
+    robot that leaves the outer tiles stands on something instead of meeting the field's edge. 0 = none; it does
+    not move the tiles (the field's corner moves to (-border_m, -border_m)). make_terrain's single tiles have none.
     collision: "hfield" (one MuJoCo hfield) or "boxes" (boxes for the flat pieces of stairs, slopes, gaps and
     stones, hfields only for rough ground: few contacts, bench/bench_terrain_geoms.py); carried by the HeightField.
     boxes by default, as the trainer's terrain stages: feet on a flat hfield sink less than on a plane or a box
@@ -361,6 +364,7 @@ class TerrainConfig:
     goal_length_m: float = 1.0
     pit_depth_m: float = 1.0
     base_depth_m: float = 0.1
+    border_m: float = 0.0
     collision: str = "boxes"
     flat: FlatConfig = FlatConfig()
     rough: RoughConfig = RoughConfig()
@@ -375,7 +379,9 @@ class TerrainConfig:
             raise ConfigError(f"collision: {self.collision!r} is not allowed; allowed: {', '.join(COLLISION_MODES)}")
         for key in ("tile_size_x_m", "tile_size_y_m", "goal_length_m", "pit_depth_m", "base_depth_m"):
             _positive(getattr(self, key), key)
-        for key in ("tile_size_x_m", "tile_size_y_m"):
+        if not (math.isfinite(self.border_m) and self.border_m >= 0.0):
+            raise ConfigError(f"border_m: {self.border_m!r} must be >= 0")
+        for key in ("tile_size_x_m", "tile_size_y_m", "border_m"):
             if not _is_multiple(getattr(self, key), self.resolution_m):
                 raise ConfigError(f"{key}: {getattr(self, key)} must be a whole number of resolution_m "
                                   f"({self.resolution_m})")
@@ -645,6 +651,17 @@ def _pad_edge(heights: np.ndarray) -> np.ndarray:
     return np.pad(heights, ((0, 1), (0, 1)), mode="edge")
 
 
+def with_border(field: HeightField, border_m: float) -> HeightField:
+    """field surrounded by border_m of flat ground at height 0; world positions of its samples do not change."""
+    if border_m <= 0.0:
+        return field
+    n = _cells(border_m, field.resolution_m)
+    heights = np.pad(field.heights_m, n, mode="constant", constant_values=0.0)
+    x0, y0 = field.origin_xy_m
+    r = n * field.resolution_m
+    return HeightField(heights, field.resolution_m, (x0 - r, y0 - r), collision=field.collision)
+
+
 def make_terrain(kind: str, level: int, seed: int = 0, cfg: TerrainConfig | None = None) -> Terrain:
     """One tile of `kind` at difficulty `level` (0..9), placed so that the spawn point is the world origin."""
     check_kind(kind)
@@ -662,7 +679,7 @@ class Playground:
     """Tiles of several kinds and levels in one HeightField (IsaacLab layout).
 
     Tile (level l, kind k) has its corner at world (l * tile_size_x, k * tile_size_y): levels along x, kinds along
-    y, grid corner at the world origin. Arrays indexed [level, kind_index]: origins_xy_m (spawn points),
+    y, tile grid corner at the world origin (the field's corner is border_m further out). Arrays indexed [level, kind_index]: origins_xy_m (spawn points),
     goal_centres_xy_m, goal_half_extents_xy_m, corners_xy_m.
     """
 
@@ -751,7 +768,8 @@ def make_playground(kinds: Sequence[str] = KINDS, n_levels: int = N_LEVELS, seed
             heights[k * ny:(k + 1) * ny, level * nx:(level + 1) * nx] = block.heights
             row.append(_tile(kind, level, block, (level * lx, k * ly), cfg))
         tiles.append(tuple(row))
-    field = HeightField(_pad_edge(heights), cfg.resolution_m, (0.0, 0.0), collision=cfg.collision)
+    field = with_border(HeightField(_pad_edge(heights), cfg.resolution_m, (0.0, 0.0), collision=cfg.collision),
+                        cfg.border_m)
 
     def table(get) -> np.ndarray:
         out = np.array([[get(t) for t in row] for row in tiles], dtype=np.float64)

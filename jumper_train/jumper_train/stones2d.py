@@ -11,7 +11,8 @@ import dataclasses
 
 import numpy as np
 
-from jumper_sim.terrain import GoalRegion, HeightField, Playground, TerrainConfig, level_value, make_playground
+from jumper_sim.terrain import (GoalRegion, HeightField, Playground, TerrainConfig, level_value, make_playground,
+                                with_border)
 
 STONES = "T6_stones"
 
@@ -24,6 +25,7 @@ def make_stones_2d_playground(kinds: tuple[str, ...], n_levels: int, seed: int, 
     """Columns: each kind of `kinds` but T6_stones as one column, then one T6_stones column per size level."""
     if STONES not in kinds:
         raise ValueError(f"a 2-D stepping-stone playground needs {STONES} among the kinds, got {kinds}")
+    border_m, cfg = cfg.border_m, dataclasses.replace(cfg, border_m=0.0)  # around the stacked columns, not each
     columns: list[tuple[str, Playground]] = []
     for kind in kinds:
         if kind != STONES:
@@ -37,7 +39,7 @@ def make_stones_2d_playground(kinds: tuple[str, ...], n_levels: int, seed: int, 
     ly = cfg.tile_size_y_m
     # each column's field has one padding row at its +y edge; the next column's first row replaces it
     blocks = [p.height_field.heights_m[:-1] for _, p in columns[:-1]] + [columns[-1][1].height_field.heights_m]
-    field = HeightField(np.vstack(blocks), cfg.resolution_m, (0.0, 0.0), collision=cfg.collision)
+    field = with_border(HeightField(np.vstack(blocks), cfg.resolution_m, (0.0, 0.0), collision=cfg.collision), border_m)
 
     def shifted(c: int, xy) -> tuple[float, float]:
         return (float(xy[0]), float(xy[1]) + c * ly)

@@ -347,6 +347,35 @@ def test_playground_tiles_match_single_terrains():
     assert field.sample(playground.origins_xy_m.reshape(-1, 2)) == pytest.approx(0.0, abs=1e-6)
 
 
+def test_playground_border_is_flat_ground_around_unmoved_tiles():
+    kinds = ("T3_rough", "T4_stairs")
+    plain = T.make_playground(kinds, n_levels=2, seed=3)
+    cfg = dataclasses.replace(CFG, border_m=1.5)
+    bordered = T.make_playground(kinds, n_levels=2, seed=3, cfg=cfg)
+    np.testing.assert_array_equal(bordered.origins_xy_m, plain.origins_xy_m)
+    np.testing.assert_array_equal(bordered.goal_centres_xy_m, plain.goal_centres_xy_m)
+    f0, f1 = plain.height_field, bordered.height_field
+    n = int(round(1.5 / RES))
+    assert f1.heights_m.shape == (f0.n_rows_y + 2 * n, f0.n_cols_x + 2 * n)
+    assert f1.origin_xy_m == pytest.approx((-1.5, -1.5))
+    np.testing.assert_array_equal(f1.heights_m[n:-n, n:-n], f0.heights_m)  # the same heights at the same places
+    ring = np.ones(f1.heights_m.shape, dtype=bool)
+    ring[n:-n, n:-n] = False
+    assert np.all(f1.heights_m[ring] == 0.0)
+    spawn = plain.origins_xy_m[0, 0][None]
+    assert f1.edge_distance(spawn)[0] == pytest.approx(f0.edge_distance(spawn)[0] + 1.5)
+    model, data = hfield_model(f1)  # MuJoCo places the bordered field where sample() says
+    xy = random_points(f1, 300, np.random.default_rng(2))
+    np.testing.assert_allclose(f1.sample(xy), ray_heights(model, data, xy, z_top=float(f1.heights_m.max()) + 1.0),
+                               atol=1e-3)
+
+
+@pytest.mark.parametrize("border", [-1.0, 0.01, float("nan")])
+def test_bad_border_names_the_field(border):
+    with pytest.raises(ConfigError, match="border_m"):
+        dataclasses.replace(CFG, border_m=border)
+
+
 def test_playground_batched_lookups():
     playground = T.make_playground(("T1_balancing", "T6_stones"), n_levels=10, seed=0)
     levels = np.array([0, 9, 4, 4])

@@ -86,3 +86,20 @@ def test_stepping_stones_2d_tiles(repo_root, small_config):
     size = pg.tiles[3][1 + 5].features["stone_size_m"]
     assert size < pg.tiles[3][1].features["stone_size_m"]  # the size column really holds smaller stones
     assert pg.tiles[3][1 + 5].features["entry_gap_m"] == pg.tiles[3][1].features["entry_gap_m"]
+
+
+def test_stepping_stones_2d_border_wraps_the_stacked_columns():
+    import dataclasses
+
+    from jumper_sim.terrain import TerrainConfig
+    from jumper_train.stones2d import make_stones_2d_playground
+
+    cfg = TerrainConfig(tile_size_x_m=4.0, tile_size_y_m=4.0, goal_length_m=0.5)
+    cfg = dataclasses.replace(cfg, gap=dataclasses.replace(cfg.gap, start_platform_m=1.0),
+                              stones=dataclasses.replace(cfg.stones, start_platform_m=1.0))
+    plain = make_stones_2d_playground(("T5_gap", "T6_stones"), 2, 0, cfg)
+    bordered = make_stones_2d_playground(("T5_gap", "T6_stones"), 2, 0, dataclasses.replace(cfg, border_m=1.0))
+    n = round(1.0 / cfg.resolution_m)
+    np.testing.assert_array_equal(bordered.height_field.heights_m[n:-n, n:-n], plain.height_field.heights_m)
+    np.testing.assert_array_equal(bordered.origins_xy_m, plain.origins_xy_m)
+    assert bordered.height_field.heights_m[:n].max() == 0.0 and bordered.height_field.heights_m[:, -n:].min() == 0.0
