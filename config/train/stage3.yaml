@@ -54,7 +54,11 @@ env:
   rewards:
     - {name: goal_velocity, weight: 1.5}
     - {name: goal_heading_exp, weight: 0.5}
-    - {name: termination, weight: -200.0}
+    # -50, not the paper's -200 (Table I), from iteration 2104: with -200 the learner hopped to the first pit and
+    # stopped there. Probe of iteration 1947 on T5 level 0: 24 of 32 episodes ended 15-20 cm short of a 10 cm gap
+    # and held there to the time-out, none crossed; the heading reward pays for hopping in place, a fall costs 4
+    # (x dt), and the stage-2 guide cannot show a crossing (it fails once a pit enters its heightmap, card)
+    - {name: termination, weight: -50.0}
     - {name: out_bound, weight: 200.0}
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
     - {name: lin_vel_z_l2, weight: -0.5}
