@@ -193,3 +193,15 @@ def test_stage3_spawns_keep_the_first_pit_out_of_the_guides_view(repo_root, smal
             assert ahead.min() < -0.5
             checked += 1
     assert checked == 2 * cfg.env.curriculum.n_levels
+
+
+def test_sim_nodes_stage3_course_file_is_the_trainers(repo_root):
+    """config/terrain_stage3.yaml (what sim_node and `make demo` load for a stage-3 policy) builds the terrain the
+    stage-3 trainer builds, so a policy meets in the ROS loop the course it trained on."""
+    from jumper_sim.config import from_mapping
+    from jumper_sim.terrain import TerrainConfig, load_terrain_config
+
+    from jumper_train.config import load_train_config
+
+    trainer = load_train_config(repo_root / "config" / "train" / "stage3.yaml").env.terrain.params
+    assert load_terrain_config(repo_root / "config" / "terrain_stage3.yaml") == from_mapping(TerrainConfig, trainer)
