@@ -63,9 +63,9 @@ env:
     # commanded path to pass (iterations 5131-5850, stage-2 card); with 0.25 the same robot earns 0.73
     - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.25}}
     # std 0.25 and weight 0.75, not IsaacLab's 0.5 / 0.5, from iteration 7319: the heading was lost, not the
-    # footing. Eval of iteration 7148 on T3 level 0 (32 episodes): 17 of the 23 failures had survived, 14 of them
-    # with the heading-control yaw command saturated at +-0.5 rad/s and progress <= 1.4 m of 6-9 m commanded (the
-    # robot had turned away). At std 0.5 a 0.3 rad/s yaw-rate error still earned 0.70 of the term
+    # footing. Eval of iteration 7148 on T3 level 0 (32 episodes): 16 of the 23 failures had survived, 11 of them
+    # with the heading-control yaw command saturated at +-0.5 rad/s (heading error >= 1 rad) and progress <= 1.4 m
+    # of 4-9 m commanded: the robot had turned away. At std 0.5 a 0.3 rad/s yaw-rate error still earned 0.70
     - {name: track_ang_vel_exp, weight: 0.75, params: {std: 0.25}}
     - {name: termination, weight: -200.0}
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
