@@ -34,8 +34,6 @@ TERMINATION_NAMES = {0: "none", 1: "fall", 2: "forbidden contact", 3: "out of bo
                      5: "time out"}
 # Where a policy of each stage is shown by default: its own skill's terrain.
 DEFAULT_COURSE = {0: ("plane", 0), 1: ("T1_balancing", 0), 2: ("T3_rough", 2), 3: ("T5_gap", 2)}
-# The course geometry a stage trained on, where it is not config/terrain.yaml's (stage 3: 4 m start platforms).
-STAGE_TERRAIN_CONFIG = {3: REPO / "config" / "terrain_stage3.yaml"}
 
 
 def find_policy(explicit: str | None) -> Path:
@@ -288,8 +286,10 @@ def main(argv=None) -> int:
     want_video = args.video == "on" or (args.video == "auto" and _egl_available())
     print(f"demo: policy {policy} (stage {stage}) on {terrain} level {level} seed {args.seed}, "
           f"{args.duration:.0f} s, ROS_DOMAIN_ID {domain_id}, output {out}/", flush=True)
-    if stage in STAGE_TERRAIN_CONFIG:
-        print(f"demo: stage-{stage} course geometry from {STAGE_TERRAIN_CONFIG[stage].relative_to(REPO)}", flush=True)
+    from jumper_sim.terrain import COURSE_FILES, course_config_path  # the course geometry the stage trained on
+
+    if stage in COURSE_FILES:
+        print(f"demo: stage-{stage} course geometry from {course_config_path(stage)}", flush=True)
     if stage >= 1 and args.monopedal_grace >= 0.0:
         print(f"demo: monopedal rule: any foot but {stance_leg} ends the episode after {args.monopedal_grace:g} s",
               flush=True)
@@ -317,8 +317,8 @@ def main(argv=None) -> int:
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
                       "episode_status_rate_hz": 50.0, "start_paused": True}
-        if stage in STAGE_TERRAIN_CONFIG:
-            sim_params["terrain_config_path"] = str(STAGE_TERRAIN_CONFIG[stage])
+        if stage in COURSE_FILES:
+            sim_params["terrain_config_path"] = str(course_config_path(stage))
         monopedal = stage >= 1 and args.monopedal_grace >= 0.0
         if monopedal:
             sim_params.update({"sim.termination.allowed_feet": [stance_leg],

@@ -411,6 +411,17 @@ def config_path() -> pathlib.Path:
     return share_file
 
 
+# Course files by curriculum stage, beside terrain.yaml: the geometry a stage's policies trained on where it is not
+# terrain.yaml's (stage 3: 4 m start platforms on 10 m tiles, config/train/stage3.yaml says why).
+COURSE_FILES = {3: "terrain_stage3.yaml"}
+
+
+def course_config_path(stage: int) -> pathlib.Path:
+    """The terrain file for a stage's policies: COURSE_FILES[stage] next to terrain.yaml, else terrain.yaml."""
+    default = config_path()
+    return default.parent / COURSE_FILES[stage] if stage in COURSE_FILES else default
+
+
 def load_yaml_section(path: str | pathlib.Path | None, section: str) -> Mapping[str, Any]:
     """One top-level section of a YAML file (default config/terrain.yaml); an unknown section is an error."""
     import yaml

@@ -224,7 +224,9 @@ class Sim2Sim:
                                                 config.level)
         node = self.node_config
         self.heightmap_config = heightmap.load_heightmap_config(node.heightmap_config_path or None)
-        terrain_config = terrain.load_terrain_config(node.terrain_config_path or None)
+        # sim.yaml's "" = the course file of the policy's stage (stage 3: its 4 m start platforms), as `make demo`
+        terrain_config = terrain.load_terrain_config(node.terrain_config_path
+                                                     or terrain.course_config_path(self.contract.stage))
         self.sim = RobotSim(node.sim, terrain_config, kind=node.terrain, level=node.level, seed=node.seed)
         self.dt_s = self.sim.timestep_s
         self.every = {name: node.every_n_steps(getattr(node, f"{name}_rate_hz"))

@@ -463,3 +463,11 @@ def test_go2_stands_on_the_spawn_platform(kind):
     assert touching == set(robot.LEG_NAMES), f"{kind}: touching the terrain: {touching}"
     height = data.qpos[index.root_qpos + 2] - terrain.start_z_m
     assert 0.15 < height < 0.35, f"{kind}: base {height:.3f} m above the platform"
+
+
+def test_course_files_by_stage(repo_root):
+    assert T.course_config_path(1) == T.course_config_path(2) == T.config_path()
+    stage3 = T.load_terrain_config(T.course_config_path(3))
+    assert T.course_config_path(3).parent == T.config_path().parent
+    assert stage3.gap.start_platform_m == stage3.stones.start_platform_m == 4.0 and stage3.tile_size_x_m == 10.0
+    assert stage3.gap.gap_m == T.TerrainConfig().gap.gap_m  # the rest is terrain.yaml's
