@@ -28,6 +28,7 @@ sim_node:
     viewer: false                # MuJoCo's viewer (needs a DISPLAY)
     video_path: ""               # e.g. /tmp/sim.gif (.gif or .webp), written at shutdown; needs MUJOCO_GL=egl
     video_fps: 25.0
+    publish_course_goal: false   # true: the course's goal on topics.goal_pose (a goal-reaching policy's target)
     topics:
       joint_states: /joint_states
       imu: /imu
@@ -35,6 +36,7 @@ sim_node:
       height_foot: /heightmap/foot
       odom: /odom
       episode_status: /episode_status
+      goal_pose: /goal_pose
       joint_command: /joint_command
       real_time_factor: /sim/real_time_factor
       reset_service: /sim/reset

@@ -264,6 +264,9 @@ def main(argv=None) -> int:
 
     policy = find_policy(args.policy)
     stage, stance_leg = policy_stage(policy)
+    from jumper_policy.contract import read_from_onnx
+
+    goal_policy = read_from_onnx(policy).command_type == "goal"
     if args.monopedal_grace is None:
         args.monopedal_grace = monopedal_grace_s()
     terrain, level = DEFAULT_COURSE.get(stage, ("plane", 0))
@@ -319,6 +322,8 @@ def main(argv=None) -> int:
                       "episode_status_rate_hz": 50.0, "start_paused": True}
         if stage in COURSE_FILES:
             sim_params["terrain_config_path"] = str(course_config_path(stage))
+        if goal_policy:  # the course's goal on /goal_pose, as an operator would send it
+            sim_params["publish_course_goal"] = True
         monopedal = stage >= 1 and args.monopedal_grace >= 0.0
         if monopedal:
             sim_params.update({"sim.termination.allowed_feet": [stance_leg],

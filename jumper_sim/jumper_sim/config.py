@@ -290,6 +290,7 @@ class SimTopics:
     height_foot: str = "/heightmap/foot"
     odom: str = "/odom"
     episode_status: str = "/episode_status"
+    goal_pose: str = "/goal_pose"
     joint_command: str = "/joint_command"
     real_time_factor: str = "/sim/real_time_factor"
     reset_service: str = "/sim/reset"
@@ -311,6 +312,9 @@ class SimNodeConfig:
     terrain: a jumper_sim.terrain kind (T1_balancing ... T6_stones) or "plane" (an infinite flat plane).
     terrain_config_path / heightmap_config_path: "" = config/terrain.yaml (installed copy when installed).
     video_path: "" = no video; *.gif or *.webp records offscreen at video_fps of sim time, written at shutdown.
+    publish_course_goal: true publishes the course's goal (the centre of the terrain's goal strip, world_frame) on
+    topics.goal_pose with each episode status, as an operator would send it to a goal-reaching controller; terrains
+    without a goal (the plane) publish nothing. Off by default: on a real robot the goal comes from the operator.
     """
 
     sim: SimConfig = SimConfig()
@@ -340,6 +344,7 @@ class SimNodeConfig:
     viewer: bool = False
     video_path: str = ""
     video_fps: float = 25.0
+    publish_course_goal: bool = False
 
     def __post_init__(self) -> None:
         _choice(self.clock_mode, "clock_mode", ("realtime", "lockstep"))

@@ -27,6 +27,7 @@ import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from builtin_interfaces.msg import Time  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue  # noqa: E402
+from geometry_msgs.msg import PoseStamped  # noqa: E402
 from jumper_msgs.msg import EpisodeStatus, HeightMap, JointCommand  # noqa: E402
 from jumper_msgs.srv import ResetSim  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
@@ -88,6 +89,7 @@ class SimNode(Node):
         self.clock_pub = self.create_publisher(Clock, "/clock",
                                                QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.status_pub = self.create_publisher(EpisodeStatus, t.episode_status, reliable)
+        self.goal_pub = self.create_publisher(PoseStamped, t.goal_pose, reliable) if cfg.publish_course_goal else None
         self.rtf_pub = self.create_publisher(Float64, t.real_time_factor, reliable)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._diag_rejected = 0
@@ -484,6 +486,12 @@ class SimNode(Node):
         msg.episode_index = self.core.episode_index
         msg.foot_contact = [bool(c) for c in self.core.sim.foot_contact[0]]
         self.status_pub.publish(msg)
+        if self.goal_pub is not None and self.core.terrain is not None:
+            goal = PoseStamped()
+            goal.header = msg.header
+            goal.pose.position.x, goal.pose.position.y = (float(v) for v in self.core.terrain.goal.centre_xy_m)
+            goal.pose.orientation.w = 1.0
+            self.goal_pub.publish(goal)
         if state.termination != self._last_termination and state.done:
             self.get_logger().info(f"episode {self.core.episode_index} ended: {state.termination.name} "
                                    f"({state.reason})")

@@ -66,13 +66,18 @@ def test_the_shipped_policy_stays_up_in_policy_mode(ros_env, policy_under_test, 
     from demo import DEFAULT_COURSE, monopedal_grace_s  # the course and the rules the demo shows this stage with
 
     from jumper_policy.contract import read_from_onnx
+    from jumper_sim.terrain import COURSE_FILES, course_config_path
 
     contract = read_from_onnx(policy_under_test)
     terrain, level = DEFAULT_COURSE.get(contract.stage, ("plane", 0))
     sim_rules = {}
+    if contract.stage in COURSE_FILES:  # as the demo: the course geometry the stage trained on, and its goal
+        sim_rules["terrain_config_path"] = str(course_config_path(contract.stage))
+    if contract.command_type == "goal":
+        sim_rules["publish_course_goal"] = True
     if contract.stage >= 1:
-        sim_rules = {"sim.termination.allowed_feet": [contract.stance_leg],
-                     "sim.termination.allowed_feet_grace_s": monopedal_grace_s()}
+        sim_rules.update({"sim.termination.allowed_feet": [contract.stance_leg],
+                          "sim.termination.allowed_feet_grace_s": monopedal_grace_s()})
     failed_starts = []
     for attempt in range(START_ATTEMPTS):
         problems = _one_start(policy_under_test, terrain, level,

@@ -292,6 +292,38 @@ def test_realtime_clock_never_runs_ahead_of_the_wall_clock(launcher, probe):
     assert 0.0 < sim_elapsed <= wall_elapsed * 1.05 + 0.05, (sim_elapsed, wall_elapsed)
 
 
+def test_course_goal_on_request(launcher, probe):
+    """publish_course_goal: the stage-3 course's goal strip centre on /goal_pose in the world frame, what a
+    goal-reaching controller is sent; off (the default) nothing is published there."""
+    from geometry_msgs.msg import PoseStamped
+
+    from jumper_sim import terrain
+
+    goals = []
+    probe.node.create_subscription(PoseStamped, "/goal_pose", goals.append,
+                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    course = terrain.course_config_path(3)
+    launcher.start("jumper_sim", "sim_node", params={"terrain": "T5_gap", "level": 2, "clock_mode": "lockstep",
+                                                     "terrain_config_path": str(course), "publish_course_goal": True})
+    _wait(lambda: len(goals) >= 3, 30.0, "/goal_pose", launcher)
+    expected = terrain.make_terrain("T5_gap", 2, 0, terrain.load_terrain_config(course)).goal.centre_xy_m
+    assert expected[0] == pytest.approx(7.5)  # spawn at the 4 m platform's centre, goal strip 9-10 m on the tile
+    last = goals[-1]
+    assert (last.pose.position.x, last.pose.position.y) == pytest.approx(expected)
+    assert last.header.frame_id == "odom" and last.pose.orientation.w == 1.0
+
+
+def test_no_course_goal_by_default(launcher, probe):
+    from geometry_msgs.msg import PoseStamped
+
+    goals = []
+    probe.node.create_subscription(PoseStamped, "/goal_pose", goals.append,
+                                   QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    launcher.start("jumper_sim", "sim_node", params={"terrain": "T5_gap", "clock_mode": "lockstep"})
+    _wait(lambda: len(probe.take("/episode_status")) >= 5, 30.0, "/episode_status", launcher)
+    assert goals == []
+
+
 def test_lockstep_period_waits_for_each_command(launcher, probe):
     period = 0.02
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
