@@ -38,7 +38,13 @@ env:
   # border_m: 3 m of flat ground around the playground (IsaacLab's border). Without it 17-21 % of the episodes at
   # levels 0-1 were cut by out_of_terrain (iterations 6800-7148): the level-0 spawn is 1 m from the -x edge and
   # the outer kinds have the field's y edges beside them. The tiles do not move (a resumed run keeps its places).
-  terrain: {kinds: [T3_rough, T4_slope, T4_stairs], seed: 0,
+  # T5_gap from iteration 7401: the stage-3 guide must have seen pits. Stage 2 on T3/T4 only (iteration 7148)
+  # hopped up to a gap and fell at ~1.4 m from the spawn in 32 of 32 stage-3 episodes, once the pit entered its
+  # heightmap, and the stage-3 learner, with no crossing to learn from, stopped at the first pit (card). The paper's
+  # stage-3 guide "occasionally succeeds in crossing gaps" and it names velocity tracking's failure on gaps
+  # (spinning in place), so its stage 2 met gaps. A gap tile is a velocity track like the others (success =
+  # progress along the command); falling in ends the episode (fell_in_pit). 2 cells of 5 cm at level 0 (10 cm).
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], seed: 0,
             params: {resolution_m: 0.05, collision: boxes, border_m: 3.0}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
@@ -96,6 +102,7 @@ env:
     # a time-out (bootstrapped), not a failure: the base within 0.3 m of the playground's edge. Level-0 tiles spawn
     # 1 m from the -x edge; a learner that hopped back off it fell for the rest of its episode (session 4, below)
     - {name: out_of_terrain, params: {margin_m: 0.3}}
+    - {name: fell_in_pit, params: {min_z_m: -0.3}}   # T5 gap tops at z 0, pits 1 m deep
 # bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
 # iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,

@@ -54,11 +54,12 @@ env:
   rewards:
     - {name: goal_velocity, weight: 1.5}
     - {name: goal_heading_exp, weight: 0.5}
-    # -50, not the paper's -200 (Table I), from iteration 2104: with -200 the learner hopped to the first pit and
-    # stopped there. Probe of iteration 1947 on T5 level 0: 24 of 32 episodes ended 15-20 cm short of a 10 cm gap
-    # and held there to the time-out, none crossed; the heading reward pays for hopping in place, a fall costs 4
-    # (x dt), and the stage-2 guide cannot show a crossing (it fails once a pit enters its heightmap, card)
-    - {name: termination, weight: -50.0}
+    # the paper's -200. Tried -50 (session-6 run, iterations 2104-2290): with -200 the learner had hopped to the
+    # first pit and held there (iteration 1947 on T5 level 0: 24 of 32 episodes 15-20 cm short of a 10 cm gap to
+    # the time-out, none crossed); with -50 within 40 iterations it hopped to the edge, kept its foot there and
+    # toppled forward over it (bad_orientation in 95 % of episodes at 5.3 s: leaning earns goal_velocity, a fall
+    # costs 1). Neither crossed; the missing piece is a guide that has seen pits (stage2.yaml, T5_gap)
+    - {name: termination, weight: -200.0}
     - {name: out_bound, weight: 200.0}
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
     - {name: lin_vel_z_l2, weight: -0.5}

@@ -152,6 +152,7 @@ class JumperEnv:
         self.terminations = TerminationManager(cfg.terminations)
         n_kinds = len(cfg.terrain.kinds) if cfg.terrain.kinds else 1
         self.kind_ids = np.arange(self.n) % n_kinds  # task kind of each env (index into terrain.kinds)
+        self.resume_note: str | None = None  # set by load_state_dict when the terrain kinds changed
         active = None
         if cfg.terrain.stones_2d:
             # playground columns: the other kinds in order, then one T6 column per stone size level (axis 1)
@@ -559,7 +560,7 @@ class JumperEnv:
             "episode_sums": {k: v.copy() for k, v in self.episode_sums.items()},
             "metric_sums": {k: v.copy() for k, v in self.metric_sums.items()},
             "history": self.history, "curriculum": self.curriculum.state_dict(),
-            "rng": self.rng.bit_generator.state,
+            "rng": self.rng.bit_generator.state, "terrain_kinds": list(self.cfg.terrain.kinds),
             # the observation the runner holds: a restored run must act on exactly it (the history was pushed)
             "obs": self.last_obs.copy(), "critic_obs": self.last_critic_obs.copy(),
         }
@@ -575,6 +576,7 @@ class JumperEnv:
         self.backend.set_state(np.arange(self.n), state["qpos"], state["qvel"])
         for k, v in state["buffers"].items():
             getattr(self, k)[...] = v
+        self.resume_note = self._reassign_kinds(state)
         for k, v in state["episode_sums"].items():
             self.episode_sums[k][...] = v
         for k, v in state["metric_sums"].items():
@@ -584,6 +586,26 @@ class JumperEnv:
         self.curriculum.load_state_dict(state["curriculum"])
         self.rng.bit_generator.state = state["rng"]
         return state["obs"].copy(), state["critic_obs"].copy()
+
+    def _reassign_kinds(self, state: dict[str, Any]) -> str | None:
+        """A run resumed with other terrain kinds (a kind added to the config): every env gets its kind anew
+        (env i: kind i mod K). Running episodes finish where they are, on their old tiles (new kinds go last, so
+        the old tiles keep their places); each env's curriculum level carries over to its new kind. None when the
+        kinds are the checkpoint's."""
+        kinds = list(self.cfg.terrain.kinds)
+        saved = state.get("terrain_kinds")
+        if saved is None:  # checkpoints before "terrain_kinds": the kinds' count is all they tell
+            n_saved = len(np.unique(state["buffers"]["kind_ids"]))
+            if n_saved == max(len(kinds), 1):
+                return None
+            saved = f"{n_saved} kinds"
+        elif list(saved) == kinds:
+            return None
+        if self.cfg.terrain.stones_2d:
+            raise ValueError(f"terrain kinds changed on resume ({saved} -> {kinds}): not supported with stones_2d")
+        self.kind_ids[:] = np.arange(self.n) % max(len(kinds), 1)
+        return (f"terrain kinds changed on resume ({saved} -> {kinds}): kinds reassigned (env i: kind i mod "
+                f"{len(kinds)}); running episodes finish on their old tiles")
 
 
 def mc_grace(cfg: EnvConfig) -> int:

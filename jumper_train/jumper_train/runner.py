@@ -210,6 +210,8 @@ class Runner:
         self.iteration = int(ckpt["iteration"])
         self.env_steps = int(ckpt["env_steps"])
         self.obs, self.critic_obs = self.env.load_state_dict(ckpt["env"])
+        if self.env.resume_note:
+            print(f"resume: {self.env.resume_note}", flush=True)
         torch.set_rng_state(ckpt["torch_rng"])
         self.generator.set_state(ckpt["generator"])
         return ckpt.get("history", [])

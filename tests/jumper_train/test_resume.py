@@ -64,3 +64,36 @@ def test_sigterm_writes_a_checkpoint_that_resumes(repo_root, tmp_path):
     rows = [json.loads(line)["iteration"] for line in (out / "metrics.jsonl").read_text().splitlines()]
     assert rows == list(range(1, done + 2))  # the log continues where the checkpoint was, without repeats
     assert (out / "policy.onnx").is_file()
+
+
+def test_resume_with_a_kind_added_reassigns_the_kinds(repo_root, small_config):
+    """A stage-2 run resumed with T5_gap added to its kinds: env i goes to kind i mod 4 from its next episode, its
+    running episode finishes where it is, and the note says so; the same kinds resume untouched."""
+    import dataclasses
+
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+
+    cfg = small_config(repo_root, 2, n_envs=8)
+    env_cfg = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2,
+                                                                          init_max_level=1),
+                                  terrain=dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs")))
+    old = JumperEnv(env_cfg, 2, seed=0)
+    old.reset()
+    state = old.state_dict()
+    same = JumperEnv(env_cfg, 2, seed=0)
+    same.load_state_dict(state)
+    assert same.resume_note is None and same.kind_ids.tolist() == old.kind_ids.tolist()
+    kinds = env_cfg.terrain.kinds + ("T5_gap",)
+    grown = JumperEnv(dataclasses.replace(env_cfg, terrain=dataclasses.replace(env_cfg.terrain, kinds=kinds)), 2, 0)
+    grown.load_state_dict(state)
+    assert grown.kind_ids.tolist() == [i % 4 for i in range(8)]
+    assert "T5_gap" in grown.resume_note and "reassigned" in grown.resume_note
+    np.testing.assert_array_equal(grown.origin_w, old.origin_w)  # running episodes stay on their tiles
+    for level in range(2):  # the old kinds' tiles did not move
+        np.testing.assert_array_equal(grown.playground.origins_xy_m[level, :3], old.playground.origins_xy_m[level])
+    legacy = {**state, "terrain_kinds": None}  # a checkpoint from before the field: judged by the kinds' count
+    again = JumperEnv(dataclasses.replace(env_cfg, terrain=dataclasses.replace(env_cfg.terrain, kinds=kinds)), 2, 0)
+    again.load_state_dict(legacy)
+    assert again.kind_ids.tolist() == [i % 4 for i in range(8)] and "3 kinds" in again.resume_note
