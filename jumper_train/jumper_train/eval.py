@@ -48,8 +48,9 @@ MAX_EVAL_ENVS = 512
 # (every command zero), T2 upward hopping tracks the stage's velocity commands, which one foot can only do by hopping
 # (every command drawn from the config's ranges). "flat" keeps the config's mix (commands.zero_fraction). The
 # stage-2 terrains are velocity-tracking tasks (paper T3, T4): moving commands only, whatever share of standing
-# episodes the config trains with.
-TASK_ZERO_FRACTION = {"T1_balancing": 1.0, "T2_hopping": 0.0, "T3_rough": 0.0, "T4_slope": 0.0, "T4_stairs": 0.0}
+# episodes the config trains with. T5/T6 for a velocity policy (stage 2 trains on gaps too): moving as well.
+TASK_ZERO_FRACTION = {"T1_balancing": 1.0, "T2_hopping": 0.0, "T3_rough": 0.0, "T4_slope": 0.0, "T4_stairs": 0.0,
+                      "T5_gap": 0.0, "T6_stones": 0.0}
 FLAT_TASKS = ("T1_balancing", "T2_hopping")
 
 

@@ -69,7 +69,7 @@ def test_stage2_terrains_evaluate_moving_commands_on_their_own_ground(repo_root,
 
     cfg = small_config(repo_root, 2, n_envs=32).env
     assert cfg.commands.zero_fraction > 0.0  # stage 2 trains with some standing episodes
-    for task in ("T3_rough", "T4_slope", "T4_stairs"):
+    for task in ("T3_rough", "T4_slope", "T4_stairs", "T5_gap"):
         assert terrain_kinds(task) == (task,)
         env_cfg = dataclasses.replace(cfg, commands=task_commands(cfg.commands, task),
                                       terrain=dataclasses.replace(cfg.terrain, kinds=terrain_kinds(task)))
