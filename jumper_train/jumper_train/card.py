@@ -48,10 +48,11 @@ IN_TRAINING_POLICY = "policy_in_training.onnx"  # not stage*/policy.onnx: the co
 
 
 def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_reports: list[str | pathlib.Path],
-              command: str, notes: str = "", in_training: bool = False) -> pathlib.Path:
+              command: str, notes: str = "", in_training: bool = False, status: str | None = None) -> pathlib.Path:
     """in_training: a run that has not met its stage's bar yet is saved to resume (checkpoint, curves, card) and
     its ONNX written as policy_in_training.onnx, so the controller's default ("stage 3, else the highest
-    stageN/policy.onnx") and `make demo` keep running the last shipped stage."""
+    stageN/policy.onnx") and `make demo` keep running the last shipped stage. status: the card's status line
+    (default "shipped" / "in training (not shipped)"), e.g. for a finished baseline."""
     import torch
 
     from .export import export_run
@@ -85,7 +86,7 @@ def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_rep
     card = {
         "id": f"stage{stage}-{config_hash(config)[:8]}-it{ckpt['iteration']}",
         "stage": stage,
-        "status": "in training (not shipped)" if in_training else "shipped",
+        "status": status or ("in training (not shipped)" if in_training else "shipped"),
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "command": command,
         "resume": f"jumper-train stage {stage} --resume {out / 'checkpoint.pt'} --out {run_dir}"
@@ -115,7 +116,8 @@ def card_markdown(card: dict[str, Any]) -> str:
     hours = card["training_time_s"] / 3600.0
     lines = [
         f"# Model card: stage {card['stage']} policy `{card['id']}`"
-        + (" (IN TRAINING, not shipped)" if card.get("status", "shipped") != "shipped" else ""),
+        + ("" if card.get("status", "shipped") == "shipped"
+           else " (BASELINE, not shipped)" if card["status"].startswith("baseline") else " (IN TRAINING, not shipped)"),
         "",
         "| | |",
         "|---|---|",

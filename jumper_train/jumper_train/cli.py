@@ -174,7 +174,13 @@ def cmd_card(args) -> int:
     from .card import make_card
 
     notes = args.notes.read_text() if args.notes else ""
-    path = make_card(args.run, args.out, args.eval or [], args.train_command, notes, in_training=args.in_training)
+    if args.baseline and args.in_training:
+        raise SystemExit("error: --baseline is a finished comparison run, --in-training one still training: pick one")
+    if args.baseline and pathlib.Path(args.out).resolve().parent.name == "policies":
+        raise SystemExit(f"error: --baseline writes policy.onnx; {args.out} is where the controller looks for "
+                         "shipped policies (use models/baselines/...)")
+    path = make_card(args.run, args.out, args.eval or [], args.train_command, notes, in_training=args.in_training,
+                     status="baseline (finished; a comparison run, not shipped)" if args.baseline else None)
     policy = "policy_in_training.onnx" if args.in_training else "policy.onnx"
     print(f"wrote {path} (+ card.json, {policy}, checkpoint.pt, training_curves.png in {args.out})")
     return 0
@@ -253,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, type=pathlib.Path, help="e.g. models/policies/stage0")
     p.add_argument("--in-training", action="store_true",
                    help="not shipped yet: save checkpoint + card, ONNX as policy_in_training.onnx (no default)")
+    p.add_argument("--baseline", action="store_true",
+                   help="a finished comparison run (e.g. --baseline scratch): ONNX as policy.onnx, status baseline; "
+                        "not under models/policies/")
 
     args = parser.parse_args(argv)
     handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card,

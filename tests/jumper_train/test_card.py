@@ -46,3 +46,22 @@ def test_an_in_training_card_keeps_the_controller_on_the_shipped_stages(tmp_path
         make_card(run, shipped, [], "x", in_training=True)  # never next to a shipped policy
     make_card(run, training, [], "jumper-train stage 1 --out run")  # shipping it later replaces the in-training ONNX
     assert (training / "policy.onnx").exists() and not (training / "policy_in_training.onnx").exists()
+
+
+def test_a_baseline_card_says_baseline_and_stays_out_of_the_policies(tmp_path, stage0_policy):
+    import pytest
+
+    from jumper_train.cli import main
+
+    run = pathlib.Path(stage0_policy).parent
+    out = tmp_path / "models" / "baselines" / "stage0_scratch"
+    assert main(["card", str(run), "--command", "jumper-train stage 0 --baseline scratch", "--out", str(out),
+                 "--baseline"]) == 0
+    card = json.loads((out / "card.json").read_text())
+    assert card["status"].startswith("baseline") and card["files"]["policy"] == "policy.onnx"
+    assert "BASELINE, not shipped" in (out / "card.md").read_text()
+    with pytest.raises(SystemExit, match="shipped policies"):
+        main(["card", str(run), "--command", "x", "--out", str(tmp_path / "models" / "policies" / "stage0"),
+              "--baseline"])
+    with pytest.raises(SystemExit, match="pick one"):
+        main(["card", str(run), "--command", "x", "--out", str(out), "--baseline", "--in-training"])
