@@ -158,6 +158,13 @@ class Runner:
                  "jumpstart/guide_window_patches": n_guide_steps / cfg.jumpstart.patch_len,
                  "jumpstart/guide_step_fraction": guide_steps / (env.n * cfg.jumpstart.patch_len),
                  "curriculum/level": float(env.curriculum.level.mean())}
+        kinds = env.cfg.terrain.kinds
+        if len(kinds) > 1:  # per terrain kind: its envs' mean level, and the success of its finished episodes
+            for k, kind in enumerate(kinds):
+                stats[f"curriculum_kind/{kind}"] = float(env.curriculum.level[env.kind_ids == k].mean())
+                done = [e["success"] for e in episodes if e["kind"] == kind]
+                if done:
+                    stats[f"success_kind/{kind}"] = float(np.mean(done))
         stats.update({f"reward/{k}": v / cfg.jumpstart.patch_len for k, v in term_sums.items()})
         if episodes:
             stats["episode/count"] = float(len(episodes))

@@ -103,3 +103,22 @@ def test_stepping_stones_2d_border_wraps_the_stacked_columns():
     np.testing.assert_array_equal(bordered.height_field.heights_m[n:-n, n:-n], plain.height_field.heights_m)
     np.testing.assert_array_equal(bordered.origins_xy_m, plain.origins_xy_m)
     assert bordered.height_field.heights_m[:n].max() == 0.0 and bordered.height_field.heights_m[:, -n:].min() == 0.0
+
+
+def test_training_logs_level_and_success_per_kind(repo_root, tmp_path, small_config):
+    import dataclasses
+
+    from jumper_train.runner import Runner
+
+    cfg = small_config(repo_root, 2, n_envs=4, iterations=1, patch_len=5)
+    env = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2, init_max_level=1),
+                              terrain=dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T5_gap")))
+    from jumper_train.config import with_overrides
+
+    cfg = with_overrides(dataclasses.replace(cfg, env=env), baseline="scratch")  # no guide needed to log
+    runner = Runner(cfg, tmp_path / "run", progress=False)
+    runner.learn()
+    row = runner.logger.history[-1]
+    levels = runner.env.curriculum.level
+    assert row["curriculum_kind/T3_rough"] == levels[runner.env.kind_ids == 0].mean()
+    assert row["curriculum_kind/T5_gap"] == levels[runner.env.kind_ids == 1].mean()
