@@ -129,7 +129,7 @@ def cmd_export(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from .eval import evaluate, level_reached, levels_markdown, parse_levels, write_report
+    from .eval import evaluate, levels_markdown, parse_levels, write_report
 
     levels = parse_levels(args.level)
     results = []
@@ -143,10 +143,7 @@ def cmd_eval(args) -> int:
     if args.video:
         _video(pathlib.Path(args.policy), md_path.with_suffix(".gif"))
     if len(results) > 1:
-        reached = level_reached(results, args.reach_pct)
-        print(levels_markdown(results, args.reach_pct))
-        print(f"level reached on {args.terrain} (success >= {args.reach_pct:g} % at it and every level below it): "
-              f"{'none' if reached is None else reached}")
+        print(levels_markdown(results, args.reach_pct))  # its first line names the level reached
     return 0
 
 

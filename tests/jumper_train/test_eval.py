@@ -114,7 +114,7 @@ def test_eval_cli_sweeps_levels(repo_root, tmp_path, stage0_policy):
                          timeout=300)
     assert out.returncode == 0, out.stderr
     assert sorted(p.name for p in tmp_path.glob("*.json")) == ["eval_stage0_flat_L0.json", "eval_stage0_flat_L1.json"]
-    assert "level reached on flat" in out.stdout
+    assert out.stdout.count("level reached") == 1 and "Level sweep of" in out.stdout  # said once, in the table
     bad = subprocess.run([sys.executable, "-m", "jumper_train.cli", "eval", stage0_policy, "--level", "0-12",
                           "--out", str(tmp_path)], cwd=repo_root, capture_output=True, text=True, timeout=120)
     assert bad.returncode != 0 and "levels must be in 0..9" in bad.stderr
