@@ -83,14 +83,14 @@ def cmd_stage(args) -> int:
     return 0
 
 
-def _video(policy: pathlib.Path, path: pathlib.Path) -> None:
+def _video(policy: pathlib.Path, path: pathlib.Path, **where) -> None:
     """A short video of the trained policy when offscreen rendering works; a note otherwise."""
     from jumper_sim.render import RenderError
 
     from .eval import record_video
 
     try:
-        written = record_video(policy, path)
+        written = record_video(policy, path, **where)
         print(f"video {written}")
     except RenderError as exc:
         print(f"no video: {exc}")
@@ -141,7 +141,9 @@ def cmd_eval(args) -> int:
         print(md_path.read_text())
         print(f"wrote {json_path} and {md_path}")
     if args.video:
-        _video(pathlib.Path(args.policy), md_path.with_suffix(".gif"))
+        # the robot of the last evaluated level, on its terrain and held-out seed
+        _video(pathlib.Path(args.policy), md_path.with_suffix(".gif"), terrain=args.terrain, level=levels[-1],
+               seed=args.seed, seconds=args.video_s)
     if len(results) > 1:
         print(levels_markdown(results, args.reach_pct))  # its first line names the level reached
     return 0
@@ -221,7 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--envs", type=int, default=None, help="parallel envs (default: --episodes)")
     p.add_argument("--seed", type=int, default=10_000, help="held-out seed (training uses small seeds)")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"), help="report directory")
-    p.add_argument("--video", action="store_true", help="also write a 5 s GIF of one episode")
+    p.add_argument("--video", action="store_true",
+                   help="also write a GIF of one episode on the evaluated terrain at the last level")
+    p.add_argument("--video-s", type=float, default=5.0, help="length of that GIF in sim seconds (default 5)")
 
     p = sub.add_parser("sim2sim", help="closed loop without ROS: the controller core drives sim_node's physics "
                        "under command latency -> survival table",

@@ -220,10 +220,11 @@ def record_video(policy: str | pathlib.Path, path: str | pathlib.Path, seconds: 
     cfg = load_train_config(CONFIG_DIR / f"stage{contract.stage}.yaml")
     if terrain is None:
         terrain = cfg.env.terrain.kinds[0] if cfg.env.terrain.kinds else "flat"
+    kinds = terrain_kinds(terrain)  # as evaluate(): T1/T2 are the plane, with their own commands
     env_cfg = dataclasses.replace(
-        cfg.env, n_envs=1, n_threads=1,
-        terrain=dataclasses.replace(cfg.env.terrain, kinds=() if terrain == "flat" else (terrain,), seed=seed,
-                                    stones_2d=cfg.env.terrain.stones_2d and terrain == "T6_stones"),
+        cfg.env, n_envs=1, n_threads=1, commands=task_commands(cfg.env.commands, terrain),
+        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
+                                    stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
         curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
         init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
     env = JumperEnv(env_cfg, contract.stage, seed)

@@ -118,3 +118,20 @@ def test_eval_cli_sweeps_levels(repo_root, tmp_path, stage0_policy):
     bad = subprocess.run([sys.executable, "-m", "jumper_train.cli", "eval", stage0_policy, "--level", "0-12",
                           "--out", str(tmp_path)], cwd=repo_root, capture_output=True, text=True, timeout=120)
     assert bad.returncode != 0 and "levels must be in 0..9" in bad.stderr
+
+
+def test_eval_video_shows_the_evaluated_terrain(repo_root, tmp_path, stage0_policy):
+    """eval --video records on the evaluated terrain at the last level (not the stage's first kind), --video-s long."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "jumper_train.cli", "eval", stage0_policy, "--terrain", "T5_gap",
+                          "--level", "3", "--episodes", "1", "--video", "--video-s", "0.4", "--out", str(tmp_path)],
+                         cwd=repo_root, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    if "no video" in out.stdout:
+        pytest.skip(out.stdout.strip().splitlines()[-1])
+    from PIL import Image
+
+    with Image.open(tmp_path / "eval_stage0_T5_gap_L3.gif") as gif:
+        assert gif.n_frames == 10  # 25 fps for 0.4 s
