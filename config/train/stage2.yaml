@@ -38,8 +38,8 @@ env:
   # border_m: 3 m of flat ground around the playground (IsaacLab's border). Without it 17-21 % of the episodes at
   # levels 0-1 were cut by out_of_terrain (iterations 6800-7148): the level-0 spawn is 1 m from the -x edge and
   # the outer kinds have the field's y edges beside them. The tiles do not move (a resumed run keeps its places).
-  # T5_gap from iteration 7401: the stage-3 guide must have seen pits. Stage 2 on T3/T4 only (iteration 7148)
-  # hopped up to a gap and fell at ~1.4 m from the spawn in 32 of 32 stage-3 episodes, once the pit entered its
+  # T5_gap from the iteration-7250 snapshot (first tried at 7401): the stage-3 guide must have seen pits. Stage 2
+  # on T3/T4 only (iteration 7148) hopped up to a gap and fell at ~1.4 m from the spawn in 32 of 32 stage-3 episodes, once the pit entered its
   # heightmap, and the stage-3 learner, with no crossing to learn from, stopped at the first pit (card). The paper's
   # stage-3 guide "occasionally succeeds in crossing gaps" and it names velocity tracking's failure on gaps
   # (spinning in place), so its stage 2 met gaps. A gap tile is a velocity track like the others (success =
@@ -67,12 +67,13 @@ env:
     # std 0.25, not IsaacLab's 0.5 (sized for commands up to 1-2 m/s): at our 0.2-0.5 m/s a robot hopping at 60 %
     # of its command still earned 0.92 of the term (T_vel 0.94 in training) and made good too little of the
     # commanded path to pass (iterations 5131-5850, stage-2 card); with 0.25 the same robot earns 0.73
-    - {name: track_lin_vel_exp, weight: 1.5, params: {std: 0.25}}
-    # std 0.25 and weight 0.75, not IsaacLab's 0.5 / 0.5, from iteration 7319: the heading was lost, not the
-    # footing. Eval of iteration 7148 on T3 level 0 (32 episodes): 16 of the 23 failures had survived, 11 of them
-    # with the heading-control yaw command saturated at +-0.5 rad/s (heading error >= 1 rad) and progress <= 1.4 m
-    # of 4-9 m commanded: the robot had turned away. At std 0.5 a 0.3 rad/s yaw-rate error still earned 0.70
-    - {name: track_ang_vel_exp, weight: 0.75, params: {std: 0.25}}
+    # along the commanded path in the world (track_path_vel_exp), not in the robot's heading frame, from the
+    # iteration-7250 snapshot: with gap tiles added (7401) the heading-frame term paid robots that turned away
+    # from a pit and hopped on elsewhere, and it spread: T4 slope level 0 (flat) 100 % at 7250, 19 % at 7500 and
+    # 8000, the yaw command saturated in 17-25 of 32 eval episodes (the 7250-8200 branch was discarded, card)
+    - {name: track_path_vel_exp, weight: 1.5, params: {std: 0.25}}
+    # IsaacLab's 0.5 / 0.5. Tried std 0.25, weight 0.75 (iterations 7319-8200, discarded with the branch above)
+    - {name: track_ang_vel_exp, weight: 0.5, params: {std: 0.5}}
     - {name: termination, weight: -200.0}
     # posture (Table I): the monopedal hop keeps the front-leg handstand's nose-down attitude
     - {name: lin_vel_z_l2, weight: -0.5}

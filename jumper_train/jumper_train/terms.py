@@ -51,6 +51,9 @@ class EnvState:
     foot_force_w: np.ndarray        # (N, 4, 3) ground force on each foot, world frame
     stance_foot: int                # index into LEGS
     command: np.ndarray             # (N, 3) vx, vy (heading frame, m/s), wz (rad/s)
+    # (N,) rad, world: the commanded path's heading (the spawn yaw integrating the yaw-rate command, or heading
+    # control's target); the velocity command is along it (env.progress_along_command)
+    command_heading: np.ndarray
     goal_w: np.ndarray              # (N, 2) world xy of the goal centre
     goal_half_extents: np.ndarray   # (N, 2) half size of the goal region (a strip across the tile's far end)
     goal_speed: np.ndarray          # (N,) desired speed towards the goal, m/s
@@ -224,6 +227,20 @@ def track_lin_vel_exp(s: EnvState, std: float = 0.5):
     """exp(-||min(v, v_cmd) - v_cmd||^2 / std^2), heading-frame xy; std 0.5 gives Table I's /0.25."""
     v = _one_sided(s.base_lin_vel_h[:, :2], s.command[:, :2])
     return np.exp(-np.sum(np.square(v - s.command[:, :2]), axis=1) / std**2)
+
+
+@reward("track_path_vel_exp")
+def track_path_vel_exp(s: EnvState, std: float = 0.5):
+    """track_lin_vel_exp with the world velocity measured along the commanded path (the command turned by
+    command_heading) instead of in the robot's heading frame: a robot that turned away from its path earns nothing
+    for hopping at its commanded speed elsewhere. In the heading frame it kept most of the term (the yaw-rate term
+    was all it lost): stage 2 with gap tiles learned to turn away from the pits, and flat-ground success fell from
+    100 % to 19 % within 250 iterations (stage-2 card)."""
+    c, sn = np.cos(s.command_heading), np.sin(s.command_heading)
+    v = s.base_lin_vel_w
+    v_path = np.column_stack((c * v[:, 0] + sn * v[:, 1], -sn * v[:, 0] + c * v[:, 1]))
+    v_path = _one_sided(v_path, s.command[:, :2])
+    return np.exp(-np.sum(np.square(v_path - s.command[:, :2]), axis=1) / std**2)
 
 
 @reward("track_ang_vel_exp")

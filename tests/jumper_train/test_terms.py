@@ -113,3 +113,25 @@ def test_a_diverged_simulation_is_reset_without_reward_or_nan(repo_root, small_c
     assert result.done[1] and np.isfinite(result.reward).all() and result.reward[1] == 0.0
     assert np.isfinite(result.obs).all() and np.isfinite(result.critic_obs).all()
     assert all(np.isfinite(v) for e in result.episodes for k, v in e.items() if isinstance(v, float))
+
+
+def test_path_velocity_tracking_pays_only_along_the_commanded_path(repo_root, small_config):
+    from jumper_train.terms import track_lin_vel_exp, track_path_vel_exp
+
+    env = make_env(repo_root, small_config)
+    env.reset()
+    base = env._state()
+    n = env.n
+    cmd = np.tile([0.4, 0.0, 0.0], (n, 1))
+    path = np.full(n, 0.3)  # the commanded path heads 0.3 rad left of +x
+    along = 0.4 * np.column_stack((np.cos(path), np.sin(path), np.zeros(n)))
+    turned = 0.4 * np.column_stack((np.cos(path + 1.5), np.sin(path + 1.5), np.zeros(n)))  # 1.5 rad off the path
+    on = dataclasses.replace(base, command=cmd, command_heading=path, base_lin_vel_w=along)
+    off = dataclasses.replace(base, command=cmd, command_heading=path, base_lin_vel_w=turned,
+                              base_lin_vel_h=np.tile([0.4, 0.0, 0.0], (n, 1)))  # "forward" in its own frame
+    np.testing.assert_allclose(track_path_vel_exp(on, std=0.25), 1.0)
+    expected = np.exp(-(np.square(0.4 * np.cos(1.5) - 0.4) + np.square(0.4 * np.sin(1.5))) / 0.25**2)
+    np.testing.assert_allclose(track_path_vel_exp(off, std=0.25), expected)
+    assert expected < 0.1 and np.allclose(track_lin_vel_exp(off, std=0.25), 1.0)  # the heading-frame term is fooled
+    faster = dataclasses.replace(on, base_lin_vel_w=2.0 * along)
+    np.testing.assert_allclose(track_path_vel_exp(faster, std=0.25), 1.0)  # one-sided: overspeed is not punished
