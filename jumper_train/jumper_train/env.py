@@ -578,7 +578,8 @@ class JumperEnv:
             getattr(self, k)[...] = v
         self.resume_note = self._reassign_kinds(state)
         for k, v in state["episode_sums"].items():
-            self.episode_sums[k][...] = v
+            if k in self.episode_sums:  # a reward term replaced on resume: running episodes sum the new one from 0
+                self.episode_sums[k][...] = v
         for k, v in state["metric_sums"].items():
             if k in self.metric_sums:  # a checkpoint from before a metric was replaced (e.g. "distance") resumes
                 self.metric_sums[k][...] = v

@@ -97,3 +97,20 @@ def test_resume_with_a_kind_added_reassigns_the_kinds(repo_root, small_config):
     again = JumperEnv(dataclasses.replace(env_cfg, terrain=dataclasses.replace(env_cfg.terrain, kinds=kinds)), 2, 0)
     again.load_state_dict(legacy)
     assert again.kind_ids.tolist() == [i % 4 for i in range(8)] and "3 kinds" in again.resume_note
+
+
+def test_resume_with_a_reward_term_replaced(repo_root, small_config):
+    """A checkpoint whose config had a reward term that the new config replaced (stage 2: track_lin_vel_exp ->
+    track_path_vel_exp) resumes: the old term's running sums are dropped, the new term's start from 0."""
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+
+    cfg = small_config(repo_root, 1, n_envs=4)
+    env = JumperEnv(cfg.env, 1, seed=0)
+    env.reset()
+    state = env.state_dict()
+    state["episode_sums"] = {**state["episode_sums"], "track_lin_vel_exp_old": np.ones(4)}
+    again = JumperEnv(cfg.env, 1, seed=0)
+    again.load_state_dict(state)
+    assert "track_lin_vel_exp_old" not in again.episode_sums
