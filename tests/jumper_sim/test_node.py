@@ -283,13 +283,17 @@ def test_bad_parameters_stop_the_node_with_one_clear_line(launcher, params, mess
 
 
 def test_realtime_clock_never_runs_ahead_of_the_wall_clock(launcher, probe):
+    """Sim time never gets ahead of the wall time since the node started. It may fall behind on a loaded machine
+    (the benchmark measures by how much) and then catch up, faster than real time for a while: the pacing is
+    anchored to the loop's start, so a window of 2 s may hold more than 2 s of sim time (CI saw 2.28 s)."""
+    wall_launch = time.monotonic()  # before the node's own start: its clock starts later, at 0
     launcher.start("jumper_sim", "sim_node", params={"clock_mode": "realtime"})
     _wait(lambda: probe.clock() > 0.2, 20.0, "the clock", launcher)
-    sim_start, wall_start = probe.clock(), time.monotonic()
+    sim_start = probe.clock()
     time.sleep(2.0)
-    sim_elapsed, wall_elapsed = probe.clock() - sim_start, time.monotonic() - wall_start
-    # pacing: sim time may fall behind on a loaded machine (the benchmark measures by how much), never run ahead
-    assert 0.0 < sim_elapsed <= wall_elapsed * 1.05 + 0.05, (sim_elapsed, wall_elapsed)
+    sim_now, wall_since_launch = probe.clock(), time.monotonic() - wall_launch
+    assert sim_now > sim_start, "the clock stopped"
+    assert sim_now <= wall_since_launch + 0.05, (sim_now, wall_since_launch)
 
 
 def test_course_goal_on_request(launcher, probe):
