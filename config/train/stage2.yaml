@@ -32,7 +32,11 @@ env:
   # per step (bench/RESULTS.md, bench_heightmap), about 5 % of an iteration.
   height_grid_body: {rows: 17, cols: 11, resolution_m: 0.1}
   height_grid_foot: {rows: 9, cols: 9, resolution_m: 0.05}
-  # 5 cm heightfield cells: T3/T4 need no finer grid, and mj_step is 2-3x cheaper than at 2.5 cm (bench/RESULTS.md)
+  # 2.5 cm heightfield cells, as stage 3 (from iteration 8004; 5 cm before: T3/T4 need no finer grid, and
+  # mj_step on rough ground is 2-3x cheaper, bench/RESULTS.md). At 5 cm a 10 cm gap is 2 cells, a V in the
+  # heightmap; at stage 3's 2.5 cm it is a 4-cell box, 1 m deep. Iteration 7750 crossed the first level-0 gap in
+  # 14 of 48 episodes of its own env and in none of 48 in the stage-3 env (a forbidden contact as the pit
+  # came into view), the same failure as before it met gaps
   # collision boxes for the flat pieces (stairs, slopes; rough ground stays an hfield): 1.4-2.3x the env-steps/s of
   # an all-hfield playground (bench/bench_terrain_geoms.py); the heights the robot sees are the same HeightField
   # border_m: 3 m of flat ground around the playground (IsaacLab's border). Without it 17-21 % of the episodes at
@@ -45,7 +49,7 @@ env:
   # (spinning in place), so its stage 2 met gaps. A gap tile is a velocity track like the others (success =
   # progress along the command); falling in ends the episode (fell_in_pit). 2 cells of 5 cm at level 0 (10 cm).
   terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], seed: 0,
-            params: {resolution_m: 0.05, collision: boxes, border_m: 3.0}}
+            params: {resolution_m: 0.025, collision: boxes, border_m: 3.0}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
   # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the
