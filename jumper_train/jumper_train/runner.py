@@ -161,6 +161,8 @@ class Runner:
         kinds = env.cfg.terrain.kinds
         if len(kinds) > 1:  # per terrain kind: its envs' mean level, and the success of its finished episodes
             for k, kind in enumerate(kinds):
+                if not np.any(env.kind_ids == k):  # fewer envs than kinds
+                    continue
                 stats[f"curriculum_kind/{kind}"] = float(env.curriculum.level[env.kind_ids == k].mean())
                 done = [e["success"] for e in episodes if e["kind"] == kind]
                 if done:
