@@ -149,6 +149,21 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_probe_guide(args) -> int:
+    from .eval import probe_guide
+
+    r = probe_guide(args.guide, args.stage, args.terrain, args.level, args.episodes, args.seed, args.config)
+    q = r["x_max_m_quantiles"]
+    print(f"{r['guide']} alone in the stage-{r['stage']} env, {r['terrain']} level {r['level']}, {r['episodes']} "
+          f"episodes (seed {r['seed']}): success {r['success_pct']:.0f} %")
+    print("  ended by: " + ", ".join(f"{k} {v}" for k, v in r["ended_by"].items()))
+    print("  furthest +x from the spawn (m), quantiles 10/25/50/75/90 %: "
+          + " / ".join(f"{q[k]:.2f}" for k in sorted(q)))
+    if r["tile_features"]:
+        print("  tile: " + ", ".join(f"{k} {v:g}" for k, v in r["tile_features"].items()))
+    return 0
+
+
 def _cmd_vel(text: str) -> tuple[float, float, float]:
     try:
         values = tuple(float(v) for v in text.split(","))
@@ -227,6 +242,15 @@ def main(argv: list[str] | None = None) -> int:
                    help="also write a GIF of one episode on the evaluated terrain at the last level")
     p.add_argument("--video-s", type=float, default=5.0, help="length of that GIF in sim seconds (default 5)")
 
+    p = sub.add_parser("probe-guide", help="an earlier stage's policy alone in a later stage's env: can it guide?")
+    p.add_argument("guide", help="policy .onnx (or checkpoint .pt) of an earlier stage")
+    p.add_argument("--stage", type=int, choices=(1, 2, 3), required=True, help="the stage whose env it runs in")
+    p.add_argument("--terrain", default="flat", help="flat, T1_balancing ... T6_stones")
+    p.add_argument("--level", type=int, default=0)
+    p.add_argument("--episodes", type=int, default=48)
+    p.add_argument("--seed", type=int, default=10_000)
+    p.add_argument("--config", help="stage YAML (default config/train/stage<N>.yaml)")
+
     p = sub.add_parser("sim2sim", help="closed loop without ROS: the controller core drives sim_node's physics "
                        "under command latency -> survival table",
                        description="ControllerCore (STAND -> POLICY by autostart, supervisor) drives RobotSim\n"
@@ -266,6 +290,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = parser.parse_args(argv)
     handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card,
+                "probe-guide": cmd_probe_guide,
                 "sim2sim": cmd_sim2sim}
     try:
         return handlers[args.command](args)

@@ -238,3 +238,53 @@ def record_video(policy: str | pathlib.Path, path: str | pathlib.Path, seconds: 
             recorder.maybe_capture(env.backend.model, env.backend.get_data(0), t)
         obs = env.step(session.run(["actions"], {"obs": obs.astype(np.float32)})[0]).obs
     return recorder.close()
+
+
+def probe_guide(guide: str | pathlib.Path, stage: int, terrain: str, level: int = 0, episodes: int = 48,
+                seed: int = 10_000, config: str | pathlib.Path | None = None) -> dict[str, Any]:
+    """A policy of an earlier stage alone, for whole episodes, in `stage`'s env (its terminations, commands fed
+    through the guide adapter as in training): can it guide that stage? How episodes end, how many succeed, and
+    how far along +x the base got (m, from the spawn). Stage 3's first run needed this: its stage-2 guide fell
+    whenever a pit came into view, which no eval of stage 2 on its own terrains could show."""
+    from .env import JumperEnv
+    from .jumpstart import GuidePolicy
+
+    cfg = load_train_config(config or CONFIG_DIR / f"stage{stage}.yaml")
+    if not 1 <= episodes <= MAX_EVAL_ENVS:
+        raise ValueError(f"--episodes must be in 1..{MAX_EVAL_ENVS}, got {episodes}")
+    kinds = terrain_kinds(terrain)
+    env_cfg = dataclasses.replace(
+        cfg.env, n_envs=episodes, commands=task_commands(cfg.env.commands, terrain),
+        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
+                                    stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
+        curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
+        init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
+    env = JumperEnv(env_cfg, stage, seed)
+    env.curriculum.levels[:] = level
+    policy = GuidePolicy(guide, env.contract)
+    policy.reset_history(env.n)
+    env.reset()
+    x0 = env.origin_w[:, 0].copy()
+    alive = np.ones(env.n, dtype=bool)
+    x_max = np.zeros(env.n)
+    records: dict[int, dict] = {}
+    for _ in range(env.max_episode_steps + 1):
+        actions = policy.act(env.observation_inputs(policy.contract.height_grid_body, policy.contract.height_grid_foot))
+        x = env.backend.base_pos_w[:, 0] - x0
+        x_max = np.where(alive, np.maximum(x_max, x), x_max)
+        result = env.step(actions)
+        for rec, i in zip(result.episodes, np.flatnonzero(result.done)):
+            if alive[i]:
+                alive[i] = False
+                records[int(i)] = rec
+        if not alive.any():
+            break
+    ends: dict[str, int] = {}
+    for rec in records.values():
+        key = "+".join(rec["ended_by"]) or "?"
+        ends[key] = ends.get(key, 0) + 1
+    return {"guide": str(guide), "stage": stage, "terrain": terrain, "level": level, "seed": seed,
+            "episodes": len(records), "success_pct": 100.0 * float(np.mean([r["success"] for r in records.values()])),
+            "ended_by": dict(sorted(ends.items(), key=lambda kv: -kv[1])),
+            "x_max_m_quantiles": {q: float(np.quantile(x_max, q)) for q in (0.1, 0.25, 0.5, 0.75, 0.9)},
+            "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {}}

@@ -135,3 +135,16 @@ def test_eval_video_shows_the_evaluated_terrain(repo_root, tmp_path, stage0_poli
 
     with Image.open(tmp_path / "eval_stage0_T5_gap_L3.gif") as gif:
         assert gif.n_frames == 10  # 25 fps for 0.4 s
+
+
+def test_probe_guide_runs_an_earlier_policy_alone_in_a_later_stage(repo_root, stage0_policy):
+    """A stage-0 policy in the stage-2 env on a gap tile: every episode is accounted for by how it ended."""
+    from jumper_train.eval import probe_guide
+
+    r = probe_guide(stage0_policy, 2, "T5_gap", level=1, episodes=3)
+    assert r["episodes"] == 3 and sum(r["ended_by"].values()) == 3
+    assert 0.0 <= r["success_pct"] <= 100.0 and r["tile_features"]["gap_m"] > 0.1  # level 1 is wider than 0
+    q = r["x_max_m_quantiles"]
+    assert q[0.1] <= q[0.5] <= q[0.9]
+    with pytest.raises(ValueError, match="episodes"):
+        probe_guide(stage0_policy, 2, "T5_gap", episodes=0)
