@@ -66,6 +66,19 @@ def terrain_kinds(terrain: str) -> tuple[str, ...]:
     return () if terrain == "flat" or terrain in FLAT_TASKS else (terrain,)
 
 
+def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, n_threads: int | None = None) -> Any:
+    """A stage's EnvConfig narrowed to one evaluated task: its terrain kind alone (T1/T2: the plane) at one fixed
+    level, its commands (task_commands), a held-out terrain seed, no curriculum, every env starting at step 0."""
+    kinds = terrain_kinds(terrain)
+    return dataclasses.replace(
+        env, n_envs=n_envs, n_threads=env.n_threads if n_threads is None else n_threads,
+        commands=task_commands(env.commands, terrain),
+        terrain=dataclasses.replace(env.terrain, kinds=kinds, seed=seed,
+                                    stones_2d=env.terrain.stones_2d and kinds == ("T6_stones",)),
+        curriculum=dataclasses.replace(env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
+        init=dataclasses.replace(env.init, random_initial_episode_step=False))
+
+
 def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, episodes: int = 20,
              config: str | pathlib.Path | None = None, seed: int = 10_000, n_envs: int | None = None) -> dict[str, Any]:
     import onnxruntime as ort
@@ -81,12 +94,7 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         raise ValueError(f"--level must be in 0..9, got {level}")
     # T1/T2 are flat ground: the trainer's plane (stage 1 trains on it); every task with its own commands
     kinds = terrain_kinds(terrain)
-    env_cfg = dataclasses.replace(
-        cfg.env, commands=task_commands(cfg.env.commands, terrain), n_envs=episodes if n_envs is None else max(n_envs, episodes), n_threads=cfg.env.n_threads,
-        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
-                                    stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
-        curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
-        init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
+    env_cfg = task_env_config(cfg.env, terrain, level, seed, episodes if n_envs is None else max(n_envs, episodes))
     env = JumperEnv(env_cfg, contract.stage, seed)
     mismatch = [f for f in ("observation_terms", "action_scale", "action_offset", "kp", "kd", "control_period_s",
                             "height_grid_body", "height_grid_foot", "command_type")
@@ -220,14 +228,7 @@ def record_video(policy: str | pathlib.Path, path: str | pathlib.Path, seconds: 
     cfg = load_train_config(CONFIG_DIR / f"stage{contract.stage}.yaml")
     if terrain is None:
         terrain = cfg.env.terrain.kinds[0] if cfg.env.terrain.kinds else "flat"
-    kinds = terrain_kinds(terrain)  # as evaluate(): T1/T2 are the plane, with their own commands
-    env_cfg = dataclasses.replace(
-        cfg.env, n_envs=1, n_threads=1, commands=task_commands(cfg.env.commands, terrain),
-        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
-                                    stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
-        curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
-        init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
-    env = JumperEnv(env_cfg, contract.stage, seed)
+    env = JumperEnv(task_env_config(cfg.env, terrain, level, seed, n_envs=1, n_threads=1), contract.stage, seed)
     env.curriculum.levels[:] = level
     obs, _ = env.reset()
     session = ort.InferenceSession(str(policy), providers=["CPUExecutionProvider"])
@@ -252,14 +253,7 @@ def probe_guide(guide: str | pathlib.Path, stage: int, terrain: str, level: int 
     cfg = load_train_config(config or CONFIG_DIR / f"stage{stage}.yaml")
     if not 1 <= episodes <= MAX_EVAL_ENVS:
         raise ValueError(f"--episodes must be in 1..{MAX_EVAL_ENVS}, got {episodes}")
-    kinds = terrain_kinds(terrain)
-    env_cfg = dataclasses.replace(
-        cfg.env, n_envs=episodes, commands=task_commands(cfg.env.commands, terrain),
-        terrain=dataclasses.replace(cfg.env.terrain, kinds=kinds, seed=seed,
-                                    stones_2d=cfg.env.terrain.stones_2d and kinds == ("T6_stones",)),
-        curriculum=dataclasses.replace(cfg.env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
-        init=dataclasses.replace(cfg.env.init, random_initial_episode_step=False))
-    env = JumperEnv(env_cfg, stage, seed)
+    env = JumperEnv(task_env_config(cfg.env, terrain, level, seed, episodes), stage, seed)
     env.curriculum.levels[:] = level
     policy = GuidePolicy(guide, env.contract)
     policy.reset_history(env.n)
