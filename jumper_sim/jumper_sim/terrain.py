@@ -690,8 +690,8 @@ class Playground:
     """Tiles of several kinds and levels in one HeightField (IsaacLab layout).
 
     Tile (level l, kind k) has its corner at world (l * tile_size_x, k * tile_size_y): levels along x, kinds along
-    y, tile grid corner at the world origin (the field's corner is border_m further out). Arrays indexed [level, kind_index]: origins_xy_m (spawn points),
-    goal_centres_xy_m, goal_half_extents_xy_m, corners_xy_m.
+    y, the tiles' corner at the world origin (the field's corner is border_m further out). Arrays indexed
+    [level, kind_index]: origins_xy_m (spawn points), goal_centres_xy_m, goal_half_extents_xy_m, corners_xy_m.
     """
 
     height_field: HeightField

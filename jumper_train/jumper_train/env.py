@@ -406,7 +406,8 @@ class JumperEnv:
             last_action=self.last_action, last_last_action=self.last_last_action, foot_pos_w=b.foot_pos_w,
             foot_height_m=foot_h, foot_contact=b.foot_contact, contact_groups=robot.CONTACT_GROUP_NAMES,
             forbidden_contact=b.forbidden_contact, foot_force_w=b.foot_force_w, stance_foot=self.stance_foot,
-            command=self.command, command_heading=self.command_heading, goal_w=self.goal_w, goal_half_extents=self.goal_half,
+            command=self.command, command_heading=self.command_heading, goal_w=self.goal_w,
+            goal_half_extents=self.goal_half,
             goal_speed=np.full(self.n, self.cfg.commands.goal_speed_mps), origin_w=self.origin_w,
             terminated=np.zeros(self.n, dtype=bool), succeeded=np.zeros(self.n, dtype=bool),
             edge_height_m=self._edge_heights(b.foot_pos_w), terrain_margin_m=self.terrain_margin(b.base_pos_w[:, :2]))

@@ -78,7 +78,8 @@ def test_resume_with_a_kind_added_reassigns_the_kinds(repo_root, small_config):
     cfg = small_config(repo_root, 2, n_envs=8)
     env_cfg = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2,
                                                                           init_max_level=1),
-                                  terrain=dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs")))
+                                  terrain=dataclasses.replace(cfg.env.terrain,
+                                                              kinds=("T3_rough", "T4_slope", "T4_stairs")))
     old = JumperEnv(env_cfg, 2, seed=0)
     old.reset()
     state = old.state_dict()
