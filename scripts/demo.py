@@ -51,12 +51,25 @@ def find_policy(explicit: str | None) -> Path:
     raise SystemExit(f"demo: no exported policy under {root} (train one: jumper-train stage 0 --out runs/stage0)")
 
 
-def policy_stage(path: Path) -> tuple[int, str]:
-    """(stage, designated stance leg) from the contract inside the ONNX."""
+def policy_stage(path: Path) -> tuple[int, str, str]:
+    """(stage, designated stance leg, command type) from the contract inside the ONNX."""
     from jumper_policy.contract import read_from_onnx
 
     contract = read_from_onnx(path)
-    return int(contract.stage), str(contract.stance_leg)
+    return int(contract.stage), str(contract.stance_leg), str(contract.command_type)
+
+
+def course_sim_params(stage: int, command_type: str) -> dict:
+    """sim_node parameters for a policy's course: the terrain file its stage trained on (where it is not
+    terrain.yaml, jumper_sim.terrain.COURSE_FILES) and, for a goal policy, the course goal on /goal_pose."""
+    from jumper_sim.terrain import COURSE_FILES, course_config_path
+
+    params: dict = {}
+    if stage in COURSE_FILES:
+        params["terrain_config_path"] = str(course_config_path(stage))
+    if command_type == "goal":  # as an operator would send it
+        params["publish_course_goal"] = True
+    return params
 
 
 # The trainer's monopedal rule from stage 1 on (config/train/stage1..3.yaml, non_stance_foot_contact): any foot but
@@ -263,10 +276,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     policy = find_policy(args.policy)
-    stage, stance_leg = policy_stage(policy)
-    from jumper_policy.contract import read_from_onnx
-
-    goal_policy = read_from_onnx(policy).command_type == "goal"
+    stage, stance_leg, command_type = policy_stage(policy)
+    course_params = course_sim_params(stage, command_type)
     if args.monopedal_grace is None:
         args.monopedal_grace = monopedal_grace_s()
     terrain, level = DEFAULT_COURSE.get(stage, ("plane", 0))
@@ -289,10 +300,8 @@ def main(argv=None) -> int:
     want_video = args.video == "on" or (args.video == "auto" and _egl_available())
     print(f"demo: policy {policy} (stage {stage}) on {terrain} level {level} seed {args.seed}, "
           f"{args.duration:.0f} s, ROS_DOMAIN_ID {domain_id}, output {out}/", flush=True)
-    from jumper_sim.terrain import COURSE_FILES, course_config_path  # the course geometry the stage trained on
-
-    if stage in COURSE_FILES:
-        print(f"demo: stage-{stage} course geometry from {course_config_path(stage)}", flush=True)
+    if "terrain_config_path" in course_params:
+        print(f"demo: stage-{stage} course geometry from {course_params['terrain_config_path']}", flush=True)
     if stage >= 1 and args.monopedal_grace >= 0.0:
         print(f"demo: monopedal rule: any foot but {stance_leg} ends the episode after {args.monopedal_grace:g} s",
               flush=True)
@@ -320,10 +329,7 @@ def main(argv=None) -> int:
         ready.wait(10.0)
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
                       "episode_status_rate_hz": 50.0, "start_paused": True}
-        if stage in COURSE_FILES:
-            sim_params["terrain_config_path"] = str(course_config_path(stage))
-        if goal_policy:  # the course's goal on /goal_pose, as an operator would send it
-            sim_params["publish_course_goal"] = True
+        sim_params.update(course_params)
         monopedal = stage >= 1 and args.monopedal_grace >= 0.0
         if monopedal:
             sim_params.update({"sim.termination.allowed_feet": [stance_leg],
