@@ -155,13 +155,21 @@ class Supervisor:
     def limit_command(
         self, q_target: np.ndarray, q: np.ndarray, dq: np.ndarray, kp: np.ndarray, kd: np.ndarray
     ) -> CommandLimitResult:
-        """Clamp targets to the joint range, then move them so the predicted PD torque stays within the motor limit.
+        """Clamp targets to the joint range widened by the motor's reach (torque limit / kp), then move them so the
+        predicted PD torque stays within the motor limit.
+
+        The widening: a target past a joint's range is how a PD policy presses the joint against its stop, as it
+        learnt to in the trainer (MuJoCo stops the joint, the PD torque grows up to the motor limit). At the stop a
+        target limit/kp beyond it asks for exactly the motor limit, so nothing farther is ever useful. Clamping at
+        the range itself took the press away: the stage-2 policy fell in every `jumper-train sim2sim` start on flat
+        ground (it held 10 s in all of them without that clamp). With kp = 0 the range applies as it is.
 
         Predicted torque with zero velocity target: tau = kp (q* - q) - kd dq. Where |tau| > limit and kp > 0 the
         target becomes q* = q + (clip(tau) + kd dq) / kp, the target the motor could actually follow.
         """
         lim = self.limits
-        target = np.minimum(np.maximum(q_target, lim.lower_rad), lim.upper_rad)
+        reach = np.where(kp > 0.0, lim.torque_nm / np.where(kp > 0.0, kp, 1.0), 0.0)
+        target = np.minimum(np.maximum(q_target, lim.lower_rad - reach), lim.upper_rad + reach)
         n_pos = int(np.count_nonzero(target != q_target))
         tau = kp * (target - q) - kd * dq
         over = np.abs(tau) > lim.torque_nm

@@ -57,6 +57,24 @@ def test_joint_target_clamped_to_range(sup, go2_limits):
     assert sup.position_clamp_count == 2
 
 
+def test_target_may_press_a_joint_against_its_stop_up_to_the_motor_limit(sup, go2_limits):
+    """A target past the range presses the joint against its stop (what the trainer's PD does); at most as far
+    as the motor's reach, torque limit / kp."""
+    kp, kd = np.full(12, 35.0), np.full(12, 0.5)
+    q = np.array(go2_limits["lower"], dtype=float)  # every joint at its lower stop
+    reach = np.asarray(go2_limits["torque"]) / kp
+    pressing = q - 0.5 * reach
+    out = sup.limit_command(pressing, q, np.zeros(12), kp, kd)
+    assert out.n_position_clamped == 0 and out.n_torque_clamped == 0
+    np.testing.assert_allclose(out.position, pressing)
+    too_far = q - 3.0 * reach
+    out = sup.limit_command(too_far, q, np.zeros(12), kp, kd)
+    assert out.n_position_clamped == 12
+    np.testing.assert_allclose(out.position, q - reach)
+    torque = kp * (out.position - q)
+    np.testing.assert_allclose(np.abs(torque), go2_limits["torque"])
+
+
 def test_predicted_torque_clamped_to_motor_limit(sup):
     q = np.array([0.0, 0.9, -1.8] * 4)
     dq = np.zeros(12)

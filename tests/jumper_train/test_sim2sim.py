@@ -274,3 +274,16 @@ def test_monopedal_success_needs_the_stance_foot_alone_after_the_grace():
     assert alone.survived and alone.success and alone.mono_violation_ticks == 0 and alone.mono_ticks > 100
     tapped = run(("FR",))
     assert tapped.survived and not tapped.success and tapped.mono_violation_ticks == tapped.mono_ticks
+
+
+def test_stage2_policy_hops_through_the_controllers_command_limits(request):
+    """The stage-2 policy presses joints against their stops (targets past the range, as in the trainer's PD).
+    With the supervisor clamping targets at the range itself, it fell 1.3-3.5 s into POLICY in every start on
+    flat ground; with the motor-reach widening (Supervisor.limit_command) it hops on."""
+    root = request.config.rootpath
+    policy = root / "models/policies/stage2/policy_in_training.onnx"
+    s2s = Sim2Sim(policy, Sim2SimConfig(episode_s=7.0, terrain="T4_slope", level=0, cmd_vel=(0.3, 0.0, 0.0)))
+    out = s2s.run_episode(seed=0, latency_s=0.003)
+    assert out.modes == ("PASSIVE", "STAND", "POLICY")
+    assert out.survived and out.termination == "", out.reason
+    assert out.time_in_policy_s > 4.5
