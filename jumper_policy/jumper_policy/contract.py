@@ -136,6 +136,22 @@ class SafetyEnvelope:
 
 
 @dataclass(frozen=True)
+class HeadingControl:
+    """How a velocity policy's yaw-rate command was made in training (IsaacLab's heading command): a feedback on the
+    heading error, wz = clip(stiffness * wrapped(heading target - heading), +-max_yaw_rate_radps), not a free rate.
+    A controller holding a heading feeds the policy the same feedback (ControllerCore.on_cmd_vel)."""
+
+    stiffness: float
+    max_yaw_rate_radps: float
+
+    def __post_init__(self) -> None:
+        problems = [f"{name} must be > 0 and finite, got {getattr(self, name)!r}"
+                    for name in ("stiffness", "max_yaw_rate_radps")
+                    if not (isinstance(getattr(self, name), (int, float)) and 0.0 < getattr(self, name) < math.inf)]
+        _fail(problems, "HeadingControl")
+
+
+@dataclass(frozen=True)
 class Provenance:
     """Where a policy came from, so a deployed file can be traced to its training run."""
 
@@ -166,6 +182,8 @@ class PolicyContract:
     height_grid_foot: GridSpec | None
     envelope: SafetyEnvelope
     provenance: Provenance
+    # velocity policies trained with heading control; None: the yaw rate was a free command (and every goal policy)
+    heading_control: HeadingControl | None = None
 
     def __post_init__(self) -> None:
         if self.version != CONTRACT_VERSION:
@@ -201,6 +219,8 @@ class PolicyContract:
             problems.append(f"action_clip must be > 0, got {self.action_clip!r}")
         if not self.observation_terms:
             problems.append("observation_terms is empty")
+        if self.heading_control is not None and self.command_type != "velocity":
+            problems.append(f"heading_control needs command_type 'velocity', got {self.command_type!r}")
         names = [t.name for t in self.observation_terms]
         if len(set(names)) != len(names):
             problems.append(f"observation term names repeat: {names}")
@@ -272,6 +292,8 @@ def contract_from_dict(data: Mapping[str, Any]) -> PolicyContract:
     env = _strict_fields(SafetyEnvelope, d["envelope"], "envelope")
     d["envelope"] = SafetyEnvelope(**env)
     d["provenance"] = Provenance(**_strict_fields(Provenance, d["provenance"], "provenance"))
+    if d.get("heading_control") is not None:
+        d["heading_control"] = HeadingControl(**_strict_fields(HeadingControl, d["heading_control"], "heading_control"))
     try:
         return PolicyContract(**d)
     except TypeError as exc:  # a wrongly typed value, e.g. a string where a list belongs

@@ -136,6 +136,7 @@ class ControllerCore:
         self._last_now = float("-inf")
         self._episode_rx_s: float | None = None  # when the current episode index arrived (controller clock)
         self._episode_start_stamp_s: float | None = None  # the simulator's reset time in its own stamps (sim time)
+        self._held_heading: float | None = None  # rad, the heading a wz = 0 command holds (contract heading_control)
         self.policy_path = None if policy_path is None else pathlib.Path(policy_path)
         self._load_policy()
 
@@ -245,7 +246,10 @@ class ControllerCore:
         return None
 
     def on_cmd_vel(self, vx: float, vy: float, wz: float) -> str | None:
-        """[vx, vy] in the heading frame (heading_yaw, as trained), wz about world z."""
+        """[vx, vy] in the heading frame (heading_yaw, as trained), wz about world z.
+
+        A policy trained with heading control (its contract's heading_control) saw wz only as a feedback on its
+        heading error; for it a moving command with wz = 0 holds the heading (policy_velocity_command)."""
         try:
             v = finite_vector((vx, vy, wz), 3, "cmd_vel")
         except InputRejected as exc:
@@ -337,6 +341,24 @@ class ControllerCore:
     def _enter_policy(self) -> None:
         self.last_action = np.zeros(self.policy.contract.n_joints)
         self.history.reset()
+        self._held_heading = None
+
+    def policy_velocity_command(self) -> np.ndarray:
+        """The velocity command the policy is fed. With the contract's heading control, a moving /cmd_vel with wz = 0
+        holds the heading the robot had when POLICY began or wz was last non-zero, through the trainer's feedback
+        wz = clip(stiffness * wrapped error, +-max_yaw_rate); a non-zero wz turns at that rate and carries the held
+        heading along; a zero command stays zero (standing still, as in training). Otherwise /cmd_vel as it is."""
+        v = self.latest.velocity_command
+        hc = None if self.policy is None else self.policy.contract.heading_control
+        if hc is None or self.latest.quat_wxyz is None:
+            return v
+        yaw = heading_yaw(self.latest.quat_wxyz)
+        if v[2] != 0.0 or (v[0] == 0.0 and v[1] == 0.0) or self._held_heading is None:
+            self._held_heading = yaw
+            return v
+        error = math.remainder(self._held_heading - yaw, math.tau)
+        wz = min(max(hc.stiffness * error, -hc.max_yaw_rate_radps), hc.max_yaw_rate_radps)
+        return np.array([v[0], v[1], wz])
 
     # -- the control tick ----------------------------------------------------------------------------------------------
     def _damping(self) -> Command:
@@ -372,7 +394,9 @@ class ControllerCore:
             return float(self.latest.base_pos_w[2])  # flat-ground stages: fresh odometry z is the height
         return None  # no fresh estimate: the envelope checks attitude only
 
-    def observation_inputs(self) -> ObservationInputs:
+    def observation_inputs(self, velocity_command: np.ndarray | None = None) -> ObservationInputs:
+        """The latest inputs as the observation builder takes them; velocity_command: the one fed to the policy
+        (default: /cmd_vel as received)."""
         lt = self.latest
         goal = None
         if lt.goal_xy_w is not None and lt.base_pos_w is not None:
@@ -389,7 +413,7 @@ class ControllerCore:
             joint_pos=row(lt.joint_pos),
             joint_vel=row(lt.joint_vel),
             last_action=row(self.last_action),
-            velocity_command=row(lt.velocity_command),
+            velocity_command=row(lt.velocity_command if velocity_command is None else velocity_command),
             goal_b=row(goal),
             height_body=row(lt.height_body),
             height_foot=row(lt.height_foot),
@@ -398,7 +422,8 @@ class ControllerCore:
     def _policy_command(self, now_s: float, result: TickResult) -> Command:
         c = self.policy.contract
         # written straight into the runner's bound input buffer: no copy between builder and onnxruntime
-        obs = self.builder.build(self.observation_inputs(), self.history, out=self.policy.obs_buffer)
+        obs = self.builder.build(self.observation_inputs(self.policy_velocity_command()), self.history,
+                                 out=self.policy.obs_buffer)
         trip = self.supervisor.check_finite("observation", obs)
         if trip:
             return self._trip(trip, now_s, result)

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from jumper_policy.contract import (CONTRACT_VERSION, GridSpec, ObservationTerm, PolicyContract, Provenance,
-                                    SafetyEnvelope)
+from jumper_policy.contract import (CONTRACT_VERSION, GridSpec, HeadingControl, ObservationTerm, PolicyContract,
+                                    Provenance, SafetyEnvelope)
 from jumper_policy.observations import TERMS as OBS_TERMS
 from jumper_policy.observations import ObservationBuilder, ObservationInputs, TermContext, action_to_joint_targets
 from jumper_sim import robot, rotations
@@ -209,7 +209,18 @@ class JumperEnv:
             height_grid_foot=self.grid_foot,
             envelope=SafetyEnvelope(e.max_roll_rad, e.min_pitch_rad, e.max_pitch_rad, e.min_base_height_m,
                                     e.max_base_height_m),
-            provenance=Provenance(config_hash="", iteration=0, env_steps=0, created_utc=""))
+            provenance=Provenance(config_hash="", iteration=0, env_steps=0, created_utc=""),
+            heading_control=self._heading_control_contract())
+
+    def _heading_control_contract(self) -> HeadingControl | None:
+        c = self.cfg.commands
+        if c.type != "velocity" or not c.heading_control:
+            return None
+        low, high = c.ang_vel_z_radps
+        if low != -high:
+            raise ConfigError(f"env.commands.ang_vel_z_radps {[low, high]}: heading control needs a range symmetric "
+                              "about 0 (the contract carries one yaw-rate limit)")
+        return HeadingControl(c.heading_stiffness, high)
 
     def terrain_height(self, xy: np.ndarray) -> np.ndarray:
         if self.height_field is None:

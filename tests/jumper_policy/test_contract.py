@@ -15,6 +15,7 @@ from jumper_policy.contract import (
     ContractError,
     ContractVersionError,
     GridSpec,
+    HeadingControl,
     contract_from_dict,
     contract_from_json,
     contract_to_dict,
@@ -39,6 +40,25 @@ def test_json_round_trip_is_exact(contract):
     again = contract_from_json(contract_to_json(contract))
     assert again == contract
     assert again.obs_dim == 3 + 3 + 3 + 12 + 12 + 12 + 6 + 4
+
+
+def test_heading_control_round_trips_and_an_older_contract_without_it_reads_as_none(contract):
+    with_heading = dataclasses.replace(contract, heading_control=HeadingControl(0.5, 0.5))
+    assert contract_from_json(contract_to_json(with_heading)) == with_heading
+    older = contract_to_dict(contract)
+    del older["heading_control"]  # exported before the field existed (the stage-0/1 policies of sessions 1-6)
+    assert contract_from_dict(older).heading_control is None
+
+
+def test_heading_control_is_checked(contract):
+    with pytest.raises(ContractError, match="stiffness must be > 0"):
+        HeadingControl(0.0, 0.5)
+    with pytest.raises(ContractError, match="needs command_type 'velocity'"):
+        dataclasses.replace(contract, command_type="goal", heading_control=HeadingControl(0.5, 0.5))
+    data = contract_to_dict(dataclasses.replace(contract, heading_control=HeadingControl(0.5, 0.5)))
+    data["heading_control"]["gain"] = 1.0
+    with pytest.raises(ContractError, match="heading_control: unknown keys \\['gain'\\]"):
+        contract_from_dict(data)
 
 
 def test_onnx_round_trip_replaces_an_older_contract(contract, tmp_path):

@@ -124,6 +124,60 @@ def test_observation_controller_side_equals_trainer_side(setup, contract):
     assert np.allclose(controller_obs[0], trainer_obs[1], atol=1e-6)
 
 
+@pytest.fixture
+def heading_setup(tmp_path, contract, linear_policy_writer):
+    from jumper_policy.contract import HeadingControl
+
+    with_heading = dataclasses.replace(contract, heading_control=HeadingControl(stiffness=0.5, max_yaw_rate_radps=0.5))
+    path = tmp_path / "heading.onnx"
+    linear_policy_writer(path, with_heading)
+    core = ControllerCore(dataclasses.replace(ControllerConfig(), autostart=True, stand_duration_s=0.1), path)
+    assert core.policy_problems == []
+    return core, Robot(core, with_heading)
+
+
+def _yaw_quat_xyzw(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+
+
+def test_a_heading_trained_policy_holds_the_heading_of_a_straight_command(heading_setup):
+    """Trained with heading control, the policy knows wz only as a feedback on its heading error: /cmd_vel with
+    wz = 0 holds the heading the robot had, through the trainer's clip(stiffness * error, +-max)."""
+    core, robot = heading_setup
+    run(core, robot, 0.0, 12)
+    assert core.modes.mode == Mode.POLICY
+    core.on_cmd_vel(0.3, 0.0, 0.0)
+    run(core, robot, 0.24, 1)  # the heading now (yaw 0) is held
+    robot.quat_xyzw = _yaw_quat_xyzw(0.4)  # the robot turned 0.4 rad left
+    run(core, robot, 0.26, 1)
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, -0.2])  # 0.5 * -0.4
+    robot.quat_xyzw = _yaw_quat_xyzw(-2.0)  # far right: the feedback saturates at the trained limit
+    robot.publish(0.28)
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, 0.5])
+    core.on_cmd_vel(0.3, 0.0, -0.3)  # a turn: passed on as it is, the held heading follows the robot
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, -0.3])
+    core.on_cmd_vel(0.3, 0.0, 0.0)
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, 0.0])  # holds yaw -2.0 from here
+    core.on_cmd_vel(0.0, 0.0, 0.0)
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.0, 0.0, 0.0])  # standing still: no feedback
+    # and the observation the policy gets carries the feedback, not the raw /cmd_vel
+    core.on_cmd_vel(0.3, 0.0, 0.0)
+    robot.quat_xyzw = _yaw_quat_xyzw(-1.8)
+    r = run(core, robot, 0.30, 1)[0]
+    assert r.mode == Mode.POLICY
+    offset = 3 + 3  # base_ang_vel, projected_gravity, then velocity_command
+    np.testing.assert_allclose(core.policy.obs_buffer.ravel()[offset:offset + 3], [0.3, 0.0, -0.1], atol=1e-6)
+
+
+def test_without_heading_control_cmd_vel_reaches_the_policy_as_it_is(setup):
+    core, robot = setup
+    run(core, robot, 0.0, 12)
+    core.on_cmd_vel(0.3, 0.0, 0.0)
+    robot.quat_xyzw = _yaw_quat_xyzw(0.4)
+    run(core, robot, 0.24, 1)
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, 0.0])
+
+
 def test_stale_joint_states_go_to_damping_and_stay(setup):
     core, robot = setup
     run(core, robot, 0.0, 12)

@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from jumper_train.config import ConfigError
+from jumper_train.config import ConfigError, load_train_config
 from jumper_train.env import JumperEnv, progress_along_command
 
 
@@ -205,3 +205,14 @@ def test_sim_nodes_stage3_course_file_is_the_trainers(repo_root):
 
     trainer = load_train_config(repo_root / "config" / "train" / "stage3.yaml").env.terrain.params
     assert load_terrain_config(repo_root / "config" / "terrain_stage3.yaml") == from_mapping(TerrainConfig, trainer)
+
+
+def test_the_contract_says_whether_the_yaw_rate_was_a_heading_feedback(repo_root):
+    """Stage 2 trains with heading control (the controller must then hold a heading); stage 1 with free yaw rates."""
+    from jumper_policy.contract import HeadingControl
+    from jumper_train.eval import task_env_config
+
+    for stage, expected in ((1, None), (2, HeadingControl(stiffness=0.5, max_yaw_rate_radps=0.5))):
+        cfg = load_train_config(repo_root / f"config/train/stage{stage}.yaml")
+        env = JumperEnv(task_env_config(cfg.env, "flat", 0, 10_000, 1, n_threads=1), stage, 0)
+        assert env.contract.heading_control == expected
