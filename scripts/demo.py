@@ -88,6 +88,14 @@ def monopedal_grace_s() -> float:
     return load_config(REPO / "config" / "controller.yaml").stand_duration_s + TRAINER_GRACE_S
 
 
+def monopedal_sim_params(stage: int, stance_leg: str, grace_s: float) -> dict:
+    """sim_node parameters of the monopedal rule (stage >= 1): only the stance foot may touch the ground once the
+    episode is grace_s old; a negative grace_s: no rule."""
+    if stage < 1 or grace_s < 0.0:
+        return {}
+    return {"sim.termination.allowed_feet": [stance_leg], "sim.termination.allowed_feet_grace_s": grace_s}
+
+
 @dataclass
 class Trace:
     """What the monitor saw, in sim time."""
@@ -330,10 +338,7 @@ def main(argv=None) -> int:
         sim_params = {"terrain": terrain, "level": level, "seed": args.seed, "clock_mode": "realtime",
                       "episode_status_rate_hz": 50.0, "start_paused": True}
         sim_params.update(course_params)
-        monopedal = stage >= 1 and args.monopedal_grace >= 0.0
-        if monopedal:
-            sim_params.update({"sim.termination.allowed_feet": [stance_leg],
-                               "sim.termination.allowed_feet_grace_s": args.monopedal_grace})
+        sim_params.update(monopedal_sim_params(stage, stance_leg, args.monopedal_grace))
         for item in args.sim_param:
             name, sep, value = item.partition(":=")
             if not sep:
