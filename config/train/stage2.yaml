@@ -48,7 +48,10 @@ env:
   # stage-3 guide "occasionally succeeds in crossing gaps" and it names velocity tracking's failure on gaps
   # (spinning in place), so its stage 2 met gaps. A gap tile is a velocity track like the others (success =
   # progress along the command); falling in ends the episode (fell_in_pit). 2 cells of 5 cm at level 0 (10 cm).
-  terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], seed: 0,
+  # kind_weights from iteration ~9400 (session 7): 40 % of the envs on gaps, 20 % on each other kind. At 9093 the
+  # policy hopped in place short of a level-0 pit in most gap episodes (card, finding 15); the slope had reached
+  # level 6.6 with a quarter of the envs, and stage 3 needs a guide that crosses gaps
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], kind_weights: [1, 1, 1, 2], seed: 0,
             params: {resolution_m: 0.025, collision: boxes, border_m: 3.0}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero

@@ -90,6 +90,13 @@ class TerrainConfig:
     # curriculum.axes 2; jumper_train/stones2d.py)
     stones_2d: bool = False
     params: dict[str, Any] = dataclasses.field(default_factory=dict)  # passed to jumper_sim.terrain's config
+    # share of the envs on each kind, in the order of kinds (e.g. [1, 1, 1, 2]: 40 % on the last); empty: equal
+    kind_weights: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        w = self.kind_weights
+        if w and (len(w) != len(self.kinds) or not all(isinstance(v, (int, float)) and 0 < v < math.inf for v in w)):
+            raise ConfigError(f"env.terrain.kind_weights {list(w)}: one weight > 0 per kind of {list(self.kinds)}")
 
 
 @dataclasses.dataclass(frozen=True)

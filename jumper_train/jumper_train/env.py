@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -101,6 +101,19 @@ class StepResult:
     episodes: list[dict[str, Any]]  # one record per finished episode
 
 
+def assign_kinds(n_envs: int, n_kinds: int, weights: Sequence[float] = ()) -> np.ndarray:
+    """(N,) each env's terrain kind. Equal shares: env i on kind i mod K. Weighted: env i on the kind whose share
+    of [0, 1) holds frac(i * golden ratio), a low-discrepancy sequence, so each kind gets its share to within a
+    few envs and is spread over the env indices (and the threads that step them), not bunched in one block."""
+    if n_kinds <= 1:
+        return np.zeros(n_envs, dtype=np.int64)
+    if not weights:
+        return np.arange(n_envs) % n_kinds
+    edges = np.cumsum(np.asarray(weights, dtype=np.float64))
+    u = (np.arange(n_envs) * 0.6180339887498949) % 1.0
+    return np.minimum(np.searchsorted(edges / edges[-1], u, side="right"), n_kinds - 1).astype(np.int64)
+
+
 class JumperEnv:
     def __init__(self, cfg: EnvConfig, stage: int, seed: int):
         self.cfg = cfg
@@ -150,8 +163,7 @@ class JumperEnv:
 
         self.rewards = RewardManager(cfg.rewards)
         self.terminations = TerminationManager(cfg.terminations)
-        n_kinds = len(cfg.terrain.kinds) if cfg.terrain.kinds else 1
-        self.kind_ids = np.arange(self.n) % n_kinds  # task kind of each env (index into terrain.kinds)
+        self.kind_ids = assign_kinds(self.n, len(cfg.terrain.kinds), cfg.terrain.kind_weights)  # index into kinds
         self.resume_note: str | None = None  # set by load_state_dict when the terrain kinds changed
         active = None
         if cfg.terrain.stones_2d:
@@ -573,6 +585,7 @@ class JumperEnv:
             "metric_sums": {k: v.copy() for k, v in self.metric_sums.items()},
             "history": self.history, "curriculum": self.curriculum.state_dict(),
             "rng": self.rng.bit_generator.state, "terrain_kinds": list(self.cfg.terrain.kinds),
+            "terrain_kind_weights": list(self.cfg.terrain.kind_weights),
             # the observation the runner holds: a restored run must act on exactly it (the history was pushed)
             "obs": self.last_obs.copy(), "critic_obs": self.last_critic_obs.copy(),
         }
@@ -601,24 +614,27 @@ class JumperEnv:
         return state["obs"].copy(), state["critic_obs"].copy()
 
     def _reassign_kinds(self, state: dict[str, Any]) -> str | None:
-        """A run resumed with other terrain kinds (a kind added to the config): every env gets its kind anew
-        (env i: kind i mod K). Running episodes finish where they are, on their old tiles (new kinds go last, so
-        the old tiles keep their places); each env's curriculum level carries over to its new kind. None when the
-        kinds are the checkpoint's."""
-        kinds = list(self.cfg.terrain.kinds)
+        """A run resumed with other terrain kinds (a kind added to the config) or other kind weights: every env
+        gets its kind anew (assign_kinds). Running episodes finish where they are, on their old tiles (new kinds go
+        last, so the old tiles keep their places); each env's curriculum level carries over to its new kind. None
+        when kinds and weights are the checkpoint's."""
+        kinds, weights = list(self.cfg.terrain.kinds), list(self.cfg.terrain.kind_weights)
         saved = state.get("terrain_kinds")
+        saved_weights = state.get("terrain_kind_weights") or []
         if saved is None:  # checkpoints before "terrain_kinds": the kinds' count is all they tell
             n_saved = len(np.unique(state["buffers"]["kind_ids"]))
-            if n_saved == max(len(kinds), 1):
+            if n_saved == max(len(kinds), 1) and not weights:
                 return None
             saved = f"{n_saved} kinds"
-        elif list(saved) == kinds:
+        elif list(saved) == kinds and list(saved_weights) == weights:
             return None
         if self.cfg.terrain.stones_2d:
             raise ValueError(f"terrain kinds changed on resume ({saved} -> {kinds}): not supported with stones_2d")
-        self.kind_ids[:] = np.arange(self.n) % max(len(kinds), 1)
-        return (f"terrain kinds changed on resume ({saved} -> {kinds}): kinds reassigned (env i: kind i mod "
-                f"{len(kinds)}); running episodes finish on their old tiles")
+        self.kind_ids[:] = assign_kinds(self.n, len(kinds), self.cfg.terrain.kind_weights)
+        shares = ", ".join(f"{k} {np.mean(self.kind_ids == i):.0%}" for i, k in enumerate(kinds))
+        return (f"terrain kinds changed on resume ({saved} -> {kinds}"
+                f"{f', weights {saved_weights} -> {weights}' if saved_weights != weights else ''}): kinds "
+                f"reassigned ({shares}); running episodes finish on their old tiles")
 
 
 def mc_grace(cfg: EnvConfig) -> int:

@@ -73,7 +73,7 @@ def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, 
     return dataclasses.replace(
         env, n_envs=n_envs, n_threads=env.n_threads if n_threads is None else n_threads,
         commands=task_commands(env.commands, terrain),
-        terrain=dataclasses.replace(env.terrain, kinds=kinds, seed=seed,
+        terrain=dataclasses.replace(env.terrain, kinds=kinds, seed=seed, kind_weights=(),
                                     stones_2d=env.terrain.stones_2d and kinds == ("T6_stones",)),
         curriculum=dataclasses.replace(env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
         init=dataclasses.replace(env.init, random_initial_episode_step=False))

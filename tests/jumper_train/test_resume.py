@@ -115,3 +115,45 @@ def test_resume_with_a_reward_term_replaced(repo_root, small_config):
     again = JumperEnv(cfg.env, 1, seed=0)
     again.load_state_dict(state)
     assert "track_lin_vel_exp_old" not in again.episode_sums
+
+
+def test_resume_with_kind_weights_gives_each_kind_its_share(repo_root, small_config):
+    """terrain.kind_weights: a resumed run with the last kind weighted 2 puts ~40 % of the envs on it, spread over
+    the env indices; the note names the shares."""
+    import dataclasses
+
+    import numpy as np
+
+    from jumper_train.env import JumperEnv, assign_kinds
+
+    cfg = small_config(repo_root, 2, n_envs=10)
+    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"))
+    env_cfg = dataclasses.replace(cfg.env, terrain=terrain,
+                                  curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2, init_max_level=1))
+    old = JumperEnv(env_cfg, 2, seed=0)
+    old.reset()
+    weighted = dataclasses.replace(env_cfg, terrain=dataclasses.replace(terrain, kind_weights=(1.0, 1.0, 1.0, 2.0)))
+    env = JumperEnv(weighted, 2, seed=0)
+    env.load_state_dict(old.state_dict())
+    assert np.bincount(env.kind_ids, minlength=4).tolist() == [2, 2, 2, 4]
+    assert "weights [] -> [1.0, 1.0, 1.0, 2.0]" in env.resume_note and "T5_gap 40%" in env.resume_note
+    env.reset()
+    again = JumperEnv(weighted, 2, seed=0)
+    again.load_state_dict(env.state_dict())
+    assert again.resume_note is None  # same kinds, same weights
+
+    big = assign_kinds(512, 4, (1.0, 1.0, 1.0, 2.0))
+    assert np.abs(np.bincount(big) - np.array([102.4, 102.4, 102.4, 204.8])).max() <= 2
+    assert max(len(run) for run in np.split(big, np.flatnonzero(np.diff(big)) + 1)) <= 2  # interleaved, no block
+    assert assign_kinds(8, 4).tolist() == [0, 1, 2, 3, 0, 1, 2, 3]  # equal shares: env i on kind i mod K
+
+
+def test_kind_weights_must_match_the_kinds():
+    import pytest
+
+    from jumper_train.config import ConfigError, TerrainConfig
+
+    with pytest.raises(ConfigError, match="one weight > 0 per kind"):
+        TerrainConfig(kinds=("T3_rough", "T4_slope"), kind_weights=(1.0,))
+    with pytest.raises(ConfigError, match="one weight > 0 per kind"):
+        TerrainConfig(kinds=("T3_rough", "T4_slope"), kind_weights=(1.0, 0.0))
