@@ -114,6 +114,9 @@ class EpisodeOutcome:
     handstand_held: bool | None  # stage 0: hold_ok_ticks == hold_ticks > 0 (and survived)
     mono_ticks: int | None = None  # stages >= 1: ticks after the monopedal grace (counted from entering POLICY) ...
     mono_violation_ticks: int | None = None  # ... and those with a foot but the stance foot on the ground
+    # base displacement from POLICY entry to the end along the heading the robot had at POLICY entry (m): what a
+    # straight velocity command made good (None: POLICY never entered)
+    progress_m: float | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,6 +127,7 @@ class LatencyRow:
     success_pct: float
     median_fall_s: float | None  # median time_in_policy_s over the failed episodes that entered POLICY
     failures: dict[str, int]  # termination -> episodes
+    median_progress_m: float | None = None  # median progress_m over the episodes that entered POLICY
 
 
 def parse_latency_ms(text: str) -> tuple[float, ...]:
@@ -314,7 +318,7 @@ class Sim2Sim:
                 self._publish_sensors(core, k, t)
             while (tau := phase + n_ticks * period) < t + dt - _EPS and not tracker.stopped:
                 result = core.tick(tau)
-                tracker.on_tick(tau, result, sim.sim.base_quat_wxyz[0], foot_touched)
+                tracker.on_tick(tau, result, sim.sim.base_quat_wxyz[0], foot_touched, sim.sim.base_pos_w[0, :2])
                 foot_touched[:] = False
                 if result.command is not None:
                     link.send(tau, result.command)
@@ -379,13 +383,22 @@ class _EpisodeTracker:
         self.stopped = False
         self.stop_s = math.nan
         self.hold_ticks = self.hold_ok_ticks = 0
+        self.start_xy: np.ndarray | None = None  # base xy and heading direction at POLICY entry, last base xy
+        self.start_dir = np.zeros(2)
+        self.last_xy: np.ndarray | None = None
 
-    def on_tick(self, tau_s: float, result: TickResult, quat_wxyz: np.ndarray, foot_touched: np.ndarray) -> None:
+    def on_tick(self, tau_s: float, result: TickResult, quat_wxyz: np.ndarray, foot_touched: np.ndarray,
+                base_xy: np.ndarray | None = None) -> None:
         mode = result.mode
         if self.modes[-1] != mode.name:
             self.modes.append(mode.name)
         if mode == Mode.POLICY and self.policy_start_s is None:
             self.policy_start_s = tau_s
+            if base_xy is not None:
+                yaw = float(rotations.heading_yaw(np.asarray(quat_wxyz)[None])[0])
+                self.start_xy, self.start_dir = np.array(base_xy, dtype=float), np.array([math.cos(yaw), math.sin(yaw)])
+        if base_xy is not None:
+            self.last_xy = np.array(base_xy, dtype=float)
         if mode == Mode.DAMPING:  # a supervisor trip: the controller now only damps, the run is lost
             self.trip = str(result.trip) if result.trip is not None else "controller in DAMPING"
             self.stopped, self.stop_s = True, tau_s
@@ -428,7 +441,9 @@ class _EpisodeTracker:
             hold_ticks=None if self.metrics is None else self.hold_ticks,
             hold_ok_ticks=None if self.metrics is None else self.hold_ok_ticks, handstand_held=held,
             mono_ticks=None if self.monopedal is None else self.mono_ticks,
-            mono_violation_ticks=None if self.monopedal is None else self.mono_violation_ticks)
+            mono_violation_ticks=None if self.monopedal is None else self.mono_violation_ticks,
+            progress_m=(None if self.start_xy is None or self.last_xy is None
+                        else float((self.last_xy - self.start_xy) @ self.start_dir)))
 
 
 def summarise(latency_ms: float, outcomes: Sequence[EpisodeOutcome]) -> LatencyRow:
@@ -438,11 +453,13 @@ def summarise(latency_ms: float, outcomes: Sequence[EpisodeOutcome]) -> LatencyR
     for o in outcomes:
         if not o.survived:
             failures[o.termination] = failures.get(o.termination, 0) + 1
+    progress = [o.progress_m for o in outcomes if o.progress_m is not None]
     return LatencyRow(latency_ms=float(latency_ms), episodes=n,
                       survived_pct=100.0 * sum(o.survived for o in outcomes) / n,
                       success_pct=100.0 * sum(o.success for o in outcomes) / n,
                       median_fall_s=statistics.median(falls) if falls else None,
-                      failures=dict(sorted(failures.items())))
+                      failures=dict(sorted(failures.items())),
+                      median_progress_m=statistics.median(progress) if progress else None)
 
 
 def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
@@ -453,14 +470,16 @@ def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
             f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
             f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, "
             f"{'ticks on the physics grid' if cfg.grid_ticks else 'random tick phase'}, seeds {seed}..; {success}\n\n"
-            "| latency ms | episodes | survived | success | median time to fall in POLICY (s) | failures |\n"
-            "|---|---|---|---|---|---|\n")
+            "| latency ms | episodes | survived | success | median time to fall in POLICY (s) | failures "
+            "| median made good in POLICY (m) |\n"
+            "|---|---|---|---|---|---|---|\n")
     lines = []
     for r in rows:
         fall = "-" if r.median_fall_s is None else f"{r.median_fall_s:.2f}"
         failures = ", ".join(f"{k} {v}" for k, v in r.failures.items()) or "-"
+        made_good = "-" if r.median_progress_m is None else f"{r.median_progress_m:.2f}"
         lines.append(f"| {r.latency_ms:g} | {r.episodes} | {r.survived_pct:.0f}% | {r.success_pct:.0f}% | {fall} "
-                     f"| {failures} |")
+                     f"| {failures} | {made_good} |")
     return head + "\n".join(lines) + "\n"
 
 
