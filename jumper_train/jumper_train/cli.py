@@ -179,7 +179,7 @@ def cmd_sim2sim(args) -> int:
 
     config = Sim2SimConfig(episode_s=args.episode_s, jitter=args.jitter, physics_dt_s=args.physics_dt_s,
                            terrain=args.terrain, level=args.level, cmd_vel=_cmd_vel(args.cmd_vel),
-                           grid_ticks=args.grid_ticks)
+                           grid_ticks=args.grid_ticks, sim2real=args.sim2real)
     return run_cli(args.policy, args.latency_ms, args.episodes, args.seed, config, args.json,
                    progress=not args.no_progress)
 
@@ -267,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--grid-ticks", action="store_true",
                    help="controller ticks on physics steps (as lockstep sim_node) instead of a random phase")
     p.add_argument("--physics-dt-s", type=float, default=None, help="physics step (default: config/sim.yaml's)")
+    p.add_argument("--sim2real", action="store_true",
+                   help="sensor noise, extra action latency and per-episode domain randomisation "
+                        "(config/sim.yaml sim.sim2real)")
     p.add_argument("--terrain", default=None, help="plane or a jumper_sim terrain kind (default: config/sim.yaml's)")
     p.add_argument("--level", type=int, default=None, help="terrain level (default: config/sim.yaml's)")
     p.add_argument("--episode-s", type=float, default=12.0, help="sim seconds per episode, STAND included")

@@ -76,6 +76,9 @@ class Sim2SimConfig:
     cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # velocity policies: vx, vy (m/s), wz (rad/s) on /cmd_vel
     grid_ticks: bool = False  # True: ticks on the physics grid (phase 0) instead of a random phase per episode
     level: int | None = None
+    # True: RobotSim's sim-to-real emulation (config/sim.yaml sim.sim2real: sensor noise, its own action latency on
+    # top of the emulated link's, per-episode domain randomisation), the harder test before a robot
+    sim2real: bool = False
     controller_config_path: pathlib.Path = CONTROLLER_YAML
     sim_config_path: pathlib.Path = SIM_YAML
 
@@ -226,6 +229,10 @@ class Sim2Sim:
         self._observes_heightmaps = bool({"height_body", "height_foot"} & set(self.needed))
         self.node_config = load_sim_node_config(config.sim_config_path, config.physics_dt_s, config.terrain,
                                                 config.level)
+        if config.sim2real:
+            s2r = dataclasses.replace(self.node_config.sim.sim2real, enabled=True)
+            self.node_config = dataclasses.replace(self.node_config,
+                                                   sim=dataclasses.replace(self.node_config.sim, sim2real=s2r))
         node = self.node_config
         self.heightmap_config = heightmap.load_heightmap_config(node.heightmap_config_path or None)
         # sim.yaml's "" = the course file of the policy's stage (stage 3: its 4 m start platforms), as `make demo`
@@ -462,6 +469,13 @@ def summarise(latency_ms: float, outcomes: Sequence[EpisodeOutcome]) -> LatencyR
                       median_progress_m=statistics.median(progress) if progress else None)
 
 
+def _sim2real_words(s2r: Any) -> str:
+    r = s2r.randomization
+    return (f"sim2real on (sensor noise, +{s2r.action_latency_s * 1e3:g} ms action latency, friction "
+            f"{r.friction[0]:g}-{r.friction[1]:g}, base CoM +-{r.base_com_offset_m * 100:g} cm, base mass "
+            f"+-{r.base_mass_offset_kg:g} kg per episode)")
+
+
 def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
     cfg, node = harness.config, harness.node_config
     success = ("handstand held (eval.py stage 0)" if harness.contract.stage == 0 else
@@ -469,7 +483,9 @@ def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
     head = (f"sim2sim of `{harness.policy_path}` (stage {harness.contract.stage}): ControllerCore -> RobotSim, "
             f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
             f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, "
-            f"{'ticks on the physics grid' if cfg.grid_ticks else 'random tick phase'}, seeds {seed}..; {success}\n\n"
+            f"{'ticks on the physics grid' if cfg.grid_ticks else 'random tick phase'}, "
+            f"{_sim2real_words(node.sim.sim2real) if cfg.sim2real else 'no sensor noise or randomisation'}, "
+            f"seeds {seed}..; {success}\n\n"
             "| latency ms | episodes | survived | success | median time to fall in POLICY (s) | failures "
             "| median made good in POLICY (m) |\n"
             "|---|---|---|---|---|---|---|\n")

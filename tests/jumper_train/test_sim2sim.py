@@ -287,3 +287,22 @@ def test_stage2_policy_hops_through_the_controllers_command_limits(request):
     assert out.modes == ("PASSIVE", "STAND", "POLICY")
     assert out.survived and out.termination == "", out.reason
     assert out.time_in_policy_s > 4.5
+
+
+def test_sim2real_switches_on_the_simulators_noise_latency_and_randomisation(request):
+    from jumper_train.sim2sim import LatencyRow, table
+
+    root = request.config.rootpath
+    plain = Sim2Sim(root / POLICY, Sim2SimConfig(episode_s=3.0))
+    harsh = Sim2Sim(root / POLICY, Sim2SimConfig(episode_s=3.0, sim2real=True))
+    assert not plain.node_config.sim.sim2real.enabled and harsh.node_config.sim.sim2real.enabled
+    row = LatencyRow(0.0, 1, 100.0, 100.0, None, {})
+    assert "no sensor noise" in table(plain, [row], 0) and "sim2real on" in table(harsh, [row], 0)
+    # the randomisation reaches the physics: another base mass in every episode, the nominal one without
+    masses = set()
+    for seed in range(3):
+        harsh.sim.reset("plane", 0, seed)
+        masses.add(round(float(harsh.sim.sim.model_field("body_mass")[0, 1]), 6))
+    assert len(masses) == 3
+    plain.sim.reset("plane", 0, 0)
+    assert float(plain.sim.sim.model_field("body_mass")[0, 1]) == pytest.approx(float(plain.sim.sim.model.body_mass[1]))
