@@ -87,6 +87,9 @@ class MujocoBackend:
         frictionloss = self._sim.model_field("dof_frictionloss")
         frictionloss[:, joint_dofs] = m.dof_frictionloss[joint_dofs][None] * rng.uniform(
             *cfg.frictionloss_scale, size=(n, 12))
+        if cfg.base_com_offset_m > 0.0:  # drawn only when asked: the shipped runs' draws stay as they were
+            ipos = self._sim.model_field("body_ipos")
+            ipos[:, base] = m.body_ipos[base] + rng.uniform(-cfg.base_com_offset_m, cfg.base_com_offset_m, size=(n, 3))
         self._sim.apply_model_fields()
 
 

@@ -133,6 +133,13 @@ class RandomizationConfig:
     torso_mass_add_kg: tuple[float, float] = (-1.0, 1.0)
     armature_scale: tuple[float, float] = (1.0, 1.05)
     frictionloss_scale: tuple[float, float] = (0.9, 1.1)
+    # base CoM moved by U(+-r) per axis (sim_node's sim2real draws +-5 cm). 0 in the shipped runs: the stage-1
+    # policy held 30 of 30 sim2sim starts with every other sim2real draw, 10 of 30 at +-5 cm, ~24 of 30 at +-2 cm
+    base_com_offset_m: float = 0.0
+
+    def __post_init__(self):
+        if not 0.0 <= self.base_com_offset_m < 0.2:
+            raise ConfigError(f"randomization.base_com_offset_m must be in [0, 0.2) m, got {self.base_com_offset_m}")
 
 
 @dataclasses.dataclass(frozen=True)

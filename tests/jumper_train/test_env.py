@@ -216,3 +216,21 @@ def test_the_contract_says_whether_the_yaw_rate_was_a_heading_feedback(repo_root
         cfg = load_train_config(repo_root / f"config/train/stage{stage}.yaml")
         env = JumperEnv(task_env_config(cfg.env, "flat", 0, 10_000, 1, n_threads=1), stage, 0)
         assert env.contract.heading_control == expected
+
+
+def test_base_com_randomisation_moves_the_base_com_per_env_and_only_when_asked(repo_root, small_config):
+    cfg = small_config(repo_root, 0, n_envs=8)
+    nominal = None
+    for offset in (0.0, 0.03):
+        rand = dataclasses.replace(cfg.env.randomization, enabled=True, base_com_offset_m=offset)
+        env = JumperEnv(dataclasses.replace(cfg.env, randomization=rand), 0, seed=3)
+        b = env.backend
+        ipos = b._sim.model_field("body_ipos")[:, b.index.base_body]
+        nominal = b.model.body_ipos[b.index.base_body]
+        moved = np.abs(ipos - nominal)
+        if offset == 0.0:
+            assert moved.max() == 0.0
+        else:
+            assert 0.0 < moved.max() <= offset and len({tuple(np.round(row, 9)) for row in ipos}) == 8
+    with pytest.raises(ConfigError, match="base_com_offset_m"):
+        dataclasses.replace(cfg.env.randomization, base_com_offset_m=-0.01)
