@@ -1,6 +1,7 @@
-"""Domain randomisation of BatchedSim envs (MuJoCo Playground Go1 ranges): one implementation for the trainer and
-sim_node's optional sim-to-real mode. Values are drawn per env from the nominal model, so repeated resets do not
-compound."""
+"""Domain randomisation of BatchedSim envs (MuJoCo Playground Go1 ranges) for sim_node's optional sim-to-real mode
+(and `jumper-train sim2sim --sim2real`). Values are drawn per env from the nominal model, so repeated resets do not
+compound. The trainer draws its own (jumper_train/backend.py MujocoBackend.randomize: the mass scale on every body
+and a torso mass offset, the base CoM only with randomization.base_com_offset_m), once per env."""
 
 from __future__ import annotations
 
