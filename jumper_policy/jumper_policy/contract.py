@@ -184,6 +184,9 @@ class PolicyContract:
     provenance: Provenance
     # velocity policies trained with heading control; None: the yaw rate was a free command (and every goal policy)
     heading_control: HeadingControl | None = None
+    # velocity policies: [low, high] of vx (m/s), vy (m/s), wz (rad/s) as trained (0 included where the trainer also
+    # drew zero commands); the controller keeps /cmd_vel inside. None: not recorded (policies before the field)
+    velocity_command_range: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.version != CONTRACT_VERSION:
@@ -221,6 +224,14 @@ class PolicyContract:
             problems.append("observation_terms is empty")
         if self.heading_control is not None and self.command_type != "velocity":
             problems.append(f"heading_control needs command_type 'velocity', got {self.command_type!r}")
+        if self.velocity_command_range is not None:
+            box = tuple(tuple(float(v) for v in axis) for axis in self.velocity_command_range)
+            object.__setattr__(self, "velocity_command_range", box)
+            if self.command_type != "velocity":
+                problems.append(f"velocity_command_range needs command_type 'velocity', got {self.command_type!r}")
+            if len(box) != 3 or any(len(a) != 2 or not (math.isfinite(a[0]) and math.isfinite(a[1]) and a[0] <= a[1])
+                                    for a in box):
+                problems.append(f"velocity_command_range must be 3 finite [low, high] pairs (vx, vy, wz), got {box}")
         names = [t.name for t in self.observation_terms]
         if len(set(names)) != len(names):
             problems.append(f"observation term names repeat: {names}")
@@ -307,6 +318,8 @@ def contract_to_dict(contract: PolicyContract) -> dict[str, Any]:
     ]
     for key in ("joint_names", "default_joint_pos", "action_scale", "action_offset", "kp", "kd"):
         d[key] = list(d[key])
+    if contract.velocity_command_range is not None:
+        d["velocity_command_range"] = [list(axis) for axis in contract.velocity_command_range]
     return d
 
 

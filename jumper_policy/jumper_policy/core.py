@@ -130,6 +130,8 @@ class ControllerCore:
         self.rejected: dict[str, int] = {}
         self.last_rejection = ""
         self.action_clip_ticks = 0
+        self.cmd_vel_clipped = 0  # /cmd_vel messages moved into the policy's training range
+        self.last_cmd_vel_clip = ""
         self.policy: OnnxPolicy | None = None
         self.policy_problems: list[str] = []
         self.needed = ["joint_states", "imu"]  # inputs the policy reads; heightmaps and odometry added per contract
@@ -255,7 +257,16 @@ class ControllerCore:
         except InputRejected as exc:
             return self._reject("cmd_vel", exc)
         lim = np.asarray(self.config.cmd_vel_limits)
-        self.latest.velocity_command = np.clip(v, -lim, lim)  # never ask for more than the training range
+        v_ok = np.clip(v, -lim, lim)  # the robot's limits (config), then the range the policy was trained on
+        box = None if self.policy is None else self.policy.contract.velocity_command_range
+        if box is not None:
+            v_ok = np.clip(v_ok, [a[0] for a in box], [a[1] for a in box])
+        if not np.array_equal(v_ok, v):
+            self.cmd_vel_clipped += 1
+            self.last_cmd_vel_clip = (f"cmd_vel ({v[0]:g}, {v[1]:g}, {v[2]:g}) clipped to ({v_ok[0]:g}, {v_ok[1]:g}, "
+                                      f"{v_ok[2]:g}): cmd_vel_limits {list(self.config.cmd_vel_limits)}"
+                                      + ("" if box is None else f", the policy's training range {[list(a) for a in box]}"))
+        self.latest.velocity_command = v_ok
         return None
 
     def on_goal(self, x: float, y: float) -> str | None:

@@ -208,8 +208,12 @@ class ControllerNode(Node):
     @_guarded
     def _on_cmd_vel(self, msg: Twist) -> None:
         with self._lock:
+            clipped = self.core.cmd_vel_clipped
             reason = self.core.on_cmd_vel(msg.linear.x, msg.linear.y, msg.angular.z)
+            n, note = self.core.cmd_vel_clipped, self.core.last_cmd_vel_clip
         self._log_rejection("cmd_vel", reason)
+        if n > clipped and n & (n - 1) == 0:  # 1st, 2nd, 4th ...
+            self.get_logger().warning(f"{note} ({n} so far)")
 
     @_guarded
     def _on_goal(self, msg: PoseStamped) -> None:
@@ -400,6 +404,7 @@ class ControllerNode(Node):
             "position_clamps": sup.position_clamp_count,
             "torque_clamps": sup.torque_clamp_count,
             "action_clip_ticks": core.action_clip_ticks,
+            "cmd_vel_clipped": core.cmd_vel_clipped,
             "rejected_inputs": json.dumps(core.rejected, sort_keys=True),
             "last_rejection": core.last_rejection,
             "tick_period_ms": f"{self._period_ms:.3f}",

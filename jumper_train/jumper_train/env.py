@@ -222,7 +222,20 @@ class JumperEnv:
             envelope=SafetyEnvelope(e.max_roll_rad, e.min_pitch_rad, e.max_pitch_rad, e.min_base_height_m,
                                     e.max_base_height_m),
             provenance=Provenance(config_hash="", iteration=0, env_steps=0, created_utc=""),
-            heading_control=self._heading_control_contract())
+            heading_control=self._heading_control_contract(), velocity_command_range=self._command_range_contract())
+
+    def _command_range_contract(self) -> tuple[tuple[float, float], ...] | None:
+        """Per axis the commands drawn in training, with 0 where zero commands were drawn too; with heading
+        control the yaw rate is its feedback, within ang_vel_z_radps all the same."""
+        c = self.cfg.commands
+        if c.type != "velocity":
+            return None
+        box = []
+        for lo, hi in (c.lin_vel_x_mps, c.lin_vel_y_mps, c.ang_vel_z_radps):
+            if c.zero_fraction > 0.0:
+                lo, hi = min(lo, 0.0), max(hi, 0.0)
+            box.append((float(lo), float(hi)))
+        return tuple(box)
 
     def _heading_control_contract(self) -> HeadingControl | None:
         c = self.cfg.commands

@@ -50,6 +50,16 @@ def test_heading_control_round_trips_and_an_older_contract_without_it_reads_as_n
     assert contract_from_dict(older).heading_control is None
 
 
+def test_velocity_command_range_round_trips_and_is_checked(contract):
+    ranged = dataclasses.replace(contract, velocity_command_range=[[0.0, 0.5], [0, 0], [-0.5, 0.5]])
+    assert ranged.velocity_command_range == ((0.0, 0.5), (0.0, 0.0), (-0.5, 0.5))
+    assert contract_from_json(contract_to_json(ranged)) == ranged
+    with pytest.raises(ContractError, match="3 finite \\[low, high\\] pairs"):
+        dataclasses.replace(contract, velocity_command_range=((0.5, 0.0), (0.0, 0.0), (-0.5, 0.5)))
+    with pytest.raises(ContractError, match="velocity_command_range needs command_type 'velocity'"):
+        dataclasses.replace(contract, command_type="goal", velocity_command_range=((0, 1), (0, 0), (0, 0)))
+
+
 def test_heading_control_is_checked(contract):
     with pytest.raises(ContractError, match="stiffness must be > 0"):
         HeadingControl(0.0, 0.5)

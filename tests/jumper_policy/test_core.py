@@ -169,6 +169,23 @@ def test_a_heading_trained_policy_holds_the_heading_of_a_straight_command(headin
     np.testing.assert_allclose(core.policy.obs_buffer.ravel()[offset:offset + 3], [0.3, 0.0, -0.1], atol=1e-6)
 
 
+def test_cmd_vel_is_kept_inside_the_policys_training_range(tmp_path, contract, linear_policy_writer):
+    """A stage-2 policy trained at vx 0.2-0.5 (and standing), vy 0: a 1 m/s sideways-drifting command reaches it as
+    (0.5, 0, wz), counted, and the note names both limits."""
+    ranged = dataclasses.replace(contract, velocity_command_range=((0.0, 0.5), (0.0, 0.0), (-0.5, 0.5)))
+    path = tmp_path / "ranged.onnx"
+    linear_policy_writer(path, ranged)
+    core = ControllerCore(ControllerConfig(), path)
+    assert core.on_cmd_vel(0.3, 0.0, -0.2) is None and core.cmd_vel_clipped == 0
+    np.testing.assert_allclose(core.latest.velocity_command, [0.3, 0.0, -0.2])
+    assert core.on_cmd_vel(1.0, 0.2, 0.1) is None  # clipped, not refused: the robot still gets a command
+    np.testing.assert_allclose(core.latest.velocity_command, [0.5, 0.0, 0.1])
+    assert core.cmd_vel_clipped == 1
+    assert "training range [[0.0, 0.5], [0.0, 0.0], [-0.5, 0.5]]" in core.last_cmd_vel_clip
+    assert core.on_cmd_vel(-0.4, 0.0, 0.0) is None  # backwards: never trained, held at 0
+    np.testing.assert_allclose(core.latest.velocity_command, [0.0, 0.0, 0.0])
+
+
 def test_without_heading_control_cmd_vel_reaches_the_policy_as_it_is(setup):
     core, robot = setup
     run(core, robot, 0.0, 12)

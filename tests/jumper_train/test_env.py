@@ -212,10 +212,13 @@ def test_the_contract_says_whether_the_yaw_rate_was_a_heading_feedback(repo_root
     from jumper_policy.contract import HeadingControl
     from jumper_train.eval import task_env_config
 
+    boxes = {1: ((-0.5, 0.5), (-0.3, 0.3), (-0.5, 0.5)),  # stage 1: its draws, zero inside
+             2: ((0.0, 0.5), (0.0, 0.0), (-0.5, 0.5))}  # stage 2: vx 0.2-0.5 and a quarter standing still
     for stage, expected in ((1, None), (2, HeadingControl(stiffness=0.5, max_yaw_rate_radps=0.5))):
         cfg = load_train_config(repo_root / f"config/train/stage{stage}.yaml")
         env = JumperEnv(task_env_config(cfg.env, "flat", 0, 10_000, 1, n_threads=1), stage, 0)
         assert env.contract.heading_control == expected
+        assert env.contract.velocity_command_range == boxes[stage]
 
 
 def test_base_com_randomisation_moves_the_base_com_per_env_and_only_when_asked(repo_root, small_config):
