@@ -263,9 +263,9 @@ class ControllerCore:
             v_ok = np.clip(v_ok, [a[0] for a in box], [a[1] for a in box])
         if not np.array_equal(v_ok, v):
             self.cmd_vel_clipped += 1
+            trained = "" if box is None else f", the policy's training range {[list(a) for a in box]}"
             self.last_cmd_vel_clip = (f"cmd_vel ({v[0]:g}, {v[1]:g}, {v[2]:g}) clipped to ({v_ok[0]:g}, {v_ok[1]:g}, "
-                                      f"{v_ok[2]:g}): cmd_vel_limits {list(self.config.cmd_vel_limits)}"
-                                      + ("" if box is None else f", the policy's training range {[list(a) for a in box]}"))
+                                      f"{v_ok[2]:g}): cmd_vel_limits {list(self.config.cmd_vel_limits)}{trained}")
         self.latest.velocity_command = v_ok
         return None
 

@@ -112,7 +112,8 @@ def test_training_logs_level_and_success_per_kind(repo_root, tmp_path, small_con
 
     cfg = small_config(repo_root, 2, n_envs=4, iterations=1, patch_len=5)
     env = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2, init_max_level=1),
-                              terrain=dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T5_gap")))
+                              terrain=dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T5_gap"),
+                                                          kind_weights=()))
     from jumper_train.config import with_overrides
 
     cfg = with_overrides(dataclasses.replace(cfg, env=env), baseline="scratch")  # no guide needed to log

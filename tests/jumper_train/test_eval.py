@@ -72,7 +72,8 @@ def test_stage2_terrains_evaluate_moving_commands_on_their_own_ground(repo_root,
     for task in ("T3_rough", "T4_slope", "T4_stairs", "T5_gap"):
         assert terrain_kinds(task) == (task,)
         env_cfg = dataclasses.replace(cfg, commands=task_commands(cfg.commands, task),
-                                      terrain=dataclasses.replace(cfg.terrain, kinds=terrain_kinds(task)))
+                                      terrain=dataclasses.replace(cfg.terrain, kinds=terrain_kinds(task),
+                                                                  kind_weights=()))
         env = JumperEnv(env_cfg, 2, seed=5)
         env.reset()
         assert np.all(env.command[:, 0] >= 0.2), task  # every episode is asked to move forward

@@ -79,7 +79,8 @@ def test_resume_with_a_kind_added_reassigns_the_kinds(repo_root, small_config):
     env_cfg = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2,
                                                                           init_max_level=1),
                                   terrain=dataclasses.replace(cfg.env.terrain,
-                                                              kinds=("T3_rough", "T4_slope", "T4_stairs")))
+                                                              kinds=("T3_rough", "T4_slope", "T4_stairs"),
+                                                              kind_weights=()))
     old = JumperEnv(env_cfg, 2, seed=0)
     old.reset()
     state = old.state_dict()
@@ -127,7 +128,8 @@ def test_resume_with_kind_weights_gives_each_kind_its_share(repo_root, small_con
     from jumper_train.env import JumperEnv, assign_kinds
 
     cfg = small_config(repo_root, 2, n_envs=10)
-    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"))
+    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"),
+                                  kind_weights=())
     env_cfg = dataclasses.replace(cfg.env, terrain=terrain,
                                   curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2, init_max_level=1))
     old = JumperEnv(env_cfg, 2, seed=0)
