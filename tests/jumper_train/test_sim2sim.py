@@ -281,12 +281,15 @@ def test_stage2_policy_hops_through_the_controllers_command_limits(request):
     With the supervisor clamping targets at the range itself, it fell 1.3-3.5 s into POLICY in every start on
     flat ground; with the motor-reach widening (Supervisor.limit_command) it hops on."""
     root = request.config.rootpath
-    policy = root / "models/policies/stage2/policy_in_training.onnx"
+    policy = root / "models/policies/stage2/policy.onnx"
     s2s = Sim2Sim(policy, Sim2SimConfig(episode_s=7.0, terrain="T4_slope", level=0, cmd_vel=(0.3, 0.0, 0.0)))
     out = s2s.run_episode(seed=0, latency_s=0.003)
     assert out.modes == ("PASSIVE", "STAND", "POLICY")
     assert out.survived and out.termination == "", out.reason
     assert out.time_in_policy_s > 4.5
+    # ... and, with the heading held (its contract's heading_control), along its course: 0.3 m/s for ~5 s
+    assert s2s.contract.heading_control is not None
+    assert out.progress_m > 1.0, out.progress_m
 
 
 def test_sim2real_switches_on_the_simulators_noise_latency_and_randomisation(request):
