@@ -139,7 +139,7 @@ class SafetyEnvelope:
 class HeadingControl:
     """How a velocity policy's yaw-rate command was made in training (IsaacLab's heading command): a feedback on the
     heading error, wz = clip(stiffness * wrapped(heading target - heading), +-max_yaw_rate_radps), not a free rate.
-    A controller holding a heading feeds the policy the same feedback (ControllerCore.on_cmd_vel)."""
+    A controller holding a heading feeds the policy the same feedback (ControllerCore.policy_velocity_command)."""
 
     stiffness: float
     max_yaw_rate_radps: float

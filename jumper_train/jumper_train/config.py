@@ -134,7 +134,8 @@ class RandomizationConfig:
     armature_scale: tuple[float, float] = (1.0, 1.05)
     frictionloss_scale: tuple[float, float] = (0.9, 1.1)
     # base CoM moved by U(+-r) per axis (sim_node's sim2real draws +-5 cm). 0 in the shipped runs: the stage-1
-    # policy held 30 of 30 sim2sim starts with every other sim2real draw, 10 of 30 at +-5 cm, ~24 of 30 at +-2 cm
+    # policy held 30 of 30 sim2sim starts with sim2real's noise alone, its +10 ms alone, or its randomisation
+    # without the CoM draw; 10 of 30 with that randomisation at +-5 cm, 23 of 30 at +-2 cm
     base_com_offset_m: float = 0.0
 
     def __post_init__(self):
