@@ -16,6 +16,7 @@ controller:
     stance_leg: FL               # must equal the policy's designated stance leg
     rearm_on_new_episode: false  # simulation only: a new sim episode counts as the reset out of DAMPING (not e-stop)
     cmd_vel_limits: [1.0, 0.5, 1.0]  # |vx| m/s, |vy| m/s, |wz| rad/s: /cmd_vel is clipped to these
+    cmd_vel_deadband: [0.0, 0.0, 0.05]  # |component| below this reads as 0 (joystick rest noise keeps the heading hold)
     realtime_priority: 0         # 1..99: SCHED_FIFO for the control thread (needs CAP_SYS_NICE); 0: normal scheduling
     robot:                       # Unitree Go2 (jumper_sim/robot.py holds the same numbers for the simulator)
       joint_names: [FR_hip_joint, FR_thigh_joint, FR_calf_joint, FL_hip_joint, FL_thigh_joint, FL_calf_joint,

@@ -7,6 +7,7 @@ so the same file configures the node through --params-file and the pure core in 
 from __future__ import annotations
 
 import dataclasses
+import math
 import pathlib
 from dataclasses import dataclass, field
 from typing import Any, Mapping
@@ -65,6 +66,9 @@ class ControllerConfig:
     stance_leg: str = "FL"
     rearm_on_new_episode: bool = False  # simulation only: a new sim episode counts as the reset out of DAMPING
     cmd_vel_limits: tuple[float, float, float] = (1.0, 0.5, 1.0)  # |vx| m/s, |vy| m/s, |wz| rad/s
+    # |component| below its deadband reads as 0 (a joystick's rest noise): a wz of 0.01 rad/s would otherwise turn
+    # the heading hold off and the heading drift
+    cmd_vel_deadband: tuple[float, float, float] = (0.0, 0.0, 0.05)
     realtime_priority: int = 0  # 1..99: SCHED_FIFO for the control thread (needs CAP_SYS_NICE); 0: normal
     robot: RobotConfig = field(default_factory=RobotConfig)
     supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
@@ -85,6 +89,8 @@ class ControllerConfig:
             raise ValueError(f"realtime_priority must be 0..99, got {self.realtime_priority}")
         if len(self.cmd_vel_limits) != 3:
             raise ValueError("cmd_vel_limits needs 3 entries (vx, vy, wz)")
+        if len(self.cmd_vel_deadband) != 3 or not all(math.isfinite(d) and d >= 0.0 for d in self.cmd_vel_deadband):
+            raise ValueError(f"cmd_vel_deadband needs 3 finite entries >= 0 (vx, vy, wz), got {self.cmd_vel_deadband}")
 
 
 def _flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -251,11 +251,13 @@ class ControllerCore:
         """[vx, vy] in the heading frame (heading_yaw, as trained), wz about world z.
 
         A policy trained with heading control (its contract's heading_control) saw wz only as a feedback on its
-        heading error; for it a moving command with wz = 0 holds the heading (policy_velocity_command)."""
+        heading error; for it a moving command with wz = 0 holds the heading (policy_velocity_command). Components
+        inside cmd_vel_deadband read as 0, so a joystick's rest noise on wz keeps that hold."""
         try:
             v = finite_vector((vx, vy, wz), 3, "cmd_vel")
         except InputRejected as exc:
             return self._reject("cmd_vel", exc)
+        v = np.where(np.abs(v) < np.asarray(self.config.cmd_vel_deadband), 0.0, v)
         lim = np.asarray(self.config.cmd_vel_limits)
         v_ok = np.clip(v, -lim, lim)  # the robot's limits (config), then the range the policy was trained on
         box = None if self.policy is None else self.policy.contract.velocity_command_range

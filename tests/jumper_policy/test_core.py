@@ -169,6 +169,30 @@ def test_a_heading_trained_policy_holds_the_heading_of_a_straight_command(headin
     np.testing.assert_allclose(core.policy.obs_buffer.ravel()[offset:offset + 3], [0.3, 0.0, -0.1], atol=1e-6)
 
 
+def test_wz_inside_the_deadband_keeps_the_heading_hold(heading_setup):
+    """A joystick at rest sends wz of a few hundredths: that must not read as a turn (which would drop the hold and
+    let the heading drift); a wz past the deadband is a turn."""
+    core, robot = heading_setup
+    run(core, robot, 0.0, 12)
+    assert core.modes.mode == Mode.POLICY
+    assert core.on_cmd_vel(0.3, 0.0, 0.03) is None  # below the default 0.05 rad/s
+    np.testing.assert_allclose(core.latest.velocity_command, [0.3, 0.0, 0.0])
+    run(core, robot, 0.24, 1)  # held: yaw 0
+    robot.quat_xyzw = _yaw_quat_xyzw(0.4)
+    core.on_cmd_vel(0.3, 0.0, -0.04)
+    run(core, robot, 0.26, 1)
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, -0.2])  # still the feedback on yaw 0
+    core.on_cmd_vel(0.3, 0.0, -0.06)  # past it: a turn, passed on
+    np.testing.assert_allclose(core.policy_velocity_command(), [0.3, 0.0, -0.06])
+
+
+def test_cmd_vel_deadband_must_be_three_entries_at_least_zero():
+    with pytest.raises(ValueError, match="cmd_vel_deadband"):
+        ControllerConfig(cmd_vel_deadband=(0.0, 0.0, -0.1))
+    with pytest.raises(ValueError, match="cmd_vel_deadband"):
+        ControllerConfig(cmd_vel_deadband=(0.0, 0.05))
+
+
 def test_cmd_vel_is_kept_inside_the_policys_training_range(tmp_path, contract, linear_policy_writer):
     """A stage-2 policy trained at vx 0.2-0.5 (and standing), vy 0: a 1 m/s sideways-drifting command reaches it as
     (0.5, 0, wz), counted, and the note names both limits."""
