@@ -51,8 +51,13 @@ env:
   # kind_weights from iteration ~9400 (session 7): 40 % of the envs on gaps, 20 % on each other kind. At 9093 the
   # policy hopped in place short of a level-0 pit in most gap episodes (card, finding 15); the slope had reached
   # level 6.6 with a quarter of the envs, and stage 3 needs a guide that crosses gaps
+  # gap_m from iteration 11200 (session 8): level 0 5 cm, level 1 the paper's level-0 10 cm, levels 5/9 its 35/60 cm.
+  # At 11122, 48 of 64 level-0 (10 cm) episodes hopped in place to the time-out within 0.5 m of the spawn, the pit
+  # in view, and 1 got past the first gap: falling in (-200) had taught it to stop short, and no episode showed it
+  # a crossing. A 5 cm gap is one row of the 0.1 m body scan and a foot sphere (4.4 cm) seldom drops into it
   terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], kind_weights: [1, 1, 1, 2], seed: 0,
-            params: {resolution_m: 0.025, collision: boxes, border_m: 3.0}}
+            params: {resolution_m: 0.025, collision: boxes, border_m: 3.0,
+                     gap: {gap_m: [[0, 0.05], [5, 0.35], [9, 0.60]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
   # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the
