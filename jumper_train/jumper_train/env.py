@@ -575,7 +575,7 @@ class JumperEnv:
                 "P_mono": float(m["mono_contact"][i] / max(m["mono_steps"][i], 1.0)),
                 "T_vel": float(m["track_vel"][i] / steps[k]), "T_reach": float(reach[k]),
                 "progress_m": float(m["progress_m"][i]), "commanded_m": float(m["commanded_m"][i]),
-                "command": [float(v) for v in self.command[i]],
+                "command": [float(v) for v in self.command[i]], "standing": bool(self.command_standing[i]),
                 "H_hold": float(m["hold_ok"][i] / max(m["hold_steps"][i], 1.0)), "handstand_held": bool(held[k]),
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
                 "ended_by": [name for name, hit in term_hits.items() if hit[i]],

@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from jumper_train.curriculum import Curriculum, CurriculumConfig
 
@@ -123,3 +124,18 @@ def test_training_logs_level_and_success_per_kind(repo_root, tmp_path, small_con
     levels = runner.env.curriculum.level
     assert row["curriculum_kind/T3_rough"] == levels[runner.env.kind_ids == 0].mean()
     assert row["curriculum_kind/T5_gap"] == levels[runner.env.kind_ids == 1].mean()
+
+
+def test_per_kind_success_also_counts_the_moving_episodes_alone():
+    """A zero-command episode passes by standing still, also on a gap tile: the moving-only rate shows the tracks."""
+    from jumper_train.runner import kind_success_stats
+
+    episodes = ([{"kind": "T5_gap", "success": True, "standing": True}] * 3
+                + [{"kind": "T5_gap", "success": False, "standing": False}] * 3
+                + [{"kind": "T5_gap", "success": True, "standing": False}]
+                + [{"kind": "T3_rough", "success": True, "standing": True}])
+    stats = kind_success_stats(episodes, ("T3_rough", "T4_slope", "T5_gap"))
+    assert stats["success_kind/T5_gap"] == pytest.approx(4 / 7)
+    assert stats["success_moving_kind/T5_gap"] == pytest.approx(1 / 4)
+    assert stats["success_kind/T3_rough"] == 1.0 and "success_moving_kind/T3_rough" not in stats
+    assert not any("T4_slope" in key for key in stats)  # no episode finished there
