@@ -614,6 +614,7 @@ class JumperEnv:
         self.backend.set_state(np.arange(self.n), state["qpos"], state["qvel"])
         for k, v in state["buffers"].items():
             getattr(self, k)[...] = v
+        old_kind_ids = self.kind_ids.copy()
         self.resume_note = self._reassign_kinds(state)
         for k, v in state["episode_sums"].items():
             if k in self.episode_sums:  # a reward term replaced on resume: running episodes sum the new one from 0
@@ -624,13 +625,32 @@ class JumperEnv:
         self.history = copy.deepcopy(state["history"])
         self.curriculum.load_state_dict(state["curriculum"])
         self.rng.bit_generator.state = state["rng"]
+        if self.resume_note is not None:
+            self._restart_levels_of_moved_envs(state.get("terrain_kinds"), old_kind_ids)
         return state["obs"].copy(), state["critic_obs"].copy()
+
+    def _restart_levels_of_moved_envs(self, saved_kinds: list[str] | None, old_kind_ids: np.ndarray) -> None:
+        """An env whose kind changed on resume starts its new kind's curriculum as a fresh env would (a level in
+        [0, init_max_level], no streak): a slope level of 6 is no gap level of 6 (session 7: envs moved from slope
+        level 6 to gap level 6 took ~1000 iterations to be demoted)."""
+        kinds = list(self.cfg.terrain.kinds)
+        if saved_kinds is None:  # a checkpoint without kind names: the old kinds are a prefix of the new ones
+            saved_kinds = kinds
+        old = np.array([saved_kinds[k] if k < len(saved_kinds) else "" for k in old_kind_ids])
+        moved = np.flatnonzero(old != np.array(kinds)[self.kind_ids])
+        c = self.curriculum
+        top = c.cfg.init_max_level
+        c.levels[moved] = self.rng.integers(0, top + 1, size=(moved.size, c.cfg.axes)) * c.active[moved]
+        c.success_streak[moved] = 0
+        c.failure_streak[moved] = 0
+        if moved.size:
+            self.resume_note += f"; {moved.size} envs on a new kind start its curriculum at levels 0-{top}"
 
     def _reassign_kinds(self, state: dict[str, Any]) -> str | None:
         """A run resumed with other terrain kinds (a kind added to the config) or other kind weights: every env
         gets its kind anew (assign_kinds). Running episodes finish where they are, on their old tiles (new kinds go
-        last, so the old tiles keep their places); each env's curriculum level carries over to its new kind. None
-        when kinds and weights are the checkpoint's."""
+        last, so the old tiles keep their places); an env on a new kind starts its curriculum there afresh
+        (_restart_levels_of_moved_envs). None when kinds and weights are the checkpoint's."""
         kinds, weights = list(self.cfg.terrain.kinds), list(self.cfg.terrain.kind_weights)
         saved = state.get("terrain_kinds")
         saved_weights = state.get("terrain_kind_weights") or []

@@ -159,3 +159,31 @@ def test_kind_weights_must_match_the_kinds():
         TerrainConfig(kinds=("T3_rough", "T4_slope"), kind_weights=(1.0,))
     with pytest.raises(ConfigError, match="one weight > 0 per kind"):
         TerrainConfig(kinds=("T3_rough", "T4_slope"), kind_weights=(1.0, 0.0))
+
+
+def test_an_env_moved_to_another_kind_on_resume_starts_its_curriculum_afresh(repo_root, small_config):
+    """Kinds reassigned on resume: an env now on another kind starts there at levels 0..init_max_level with no
+    streak (a slope level is no gap level); an env that kept its kind keeps its level and streaks."""
+    import dataclasses
+
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+
+    cfg = small_config(repo_root, 2, n_envs=10)
+    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"),
+                                  kind_weights=())
+    env_cfg = dataclasses.replace(cfg.env, terrain=terrain,
+                                  curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=10, init_max_level=0))
+    old = JumperEnv(env_cfg, 2, seed=0)
+    old.reset()
+    old.curriculum.levels[:] = 6
+    old.curriculum.success_streak[:] = 1
+    weighted = dataclasses.replace(env_cfg, terrain=dataclasses.replace(terrain, kind_weights=(1.0, 1.0, 1.0, 2.0)))
+    env = JumperEnv(weighted, 2, seed=0)
+    env.load_state_dict(old.state_dict())
+    moved = env.kind_ids != old.kind_ids
+    assert moved.any() and (~moved).any()
+    assert (env.curriculum.levels[moved] == 0).all() and (env.curriculum.success_streak[moved] == 0).all()
+    assert (env.curriculum.levels[~moved] == 6).all() and (env.curriculum.success_streak[~moved] == 1).all()
+    assert f"{int(moved.sum())} envs on a new kind" in env.resume_note
