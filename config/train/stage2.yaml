@@ -55,7 +55,9 @@ env:
   # At 11122, 48 of 64 level-0 (10 cm) episodes hopped in place to the time-out within 0.5 m of the spawn, the pit
   # in view, and 1 got past the first gap: falling in (-200) had taught it to stop short, and no episode showed it
   # a crossing. A 5 cm gap is one row of the 0.1 m body scan and a foot sphere (4.4 cm) seldom drops into it
-  terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], kind_weights: [1, 1, 1, 2], seed: 0,
+  # kind_weights [1.25, 0.5, 1.25, 2] from iteration ~11600: the slope sat at mean level 8.3 of 9 (eval 99/98/96/84 %
+  # at levels 0/3/6/9, iteration 11122) while stairs (3 % at level 3) and rough ground (17 %) lagged
+  terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], kind_weights: [1.25, 0.5, 1.25, 2], seed: 0,
             params: {resolution_m: 0.025, collision: boxes, border_m: 3.0,
                      gap: {gap_m: [[0, 0.05], [5, 0.35], [9, 0.60]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
