@@ -118,6 +118,17 @@ def test_resume_with_a_reward_term_replaced(repo_root, small_config):
     assert "track_lin_vel_exp_old" not in again.episode_sums
 
 
+def _four_kinds(repo_root, small_config, n_levels: int, init_max_level: int):
+    """A 10-env stage-2 env config on the four stage-2 kinds, equal shares."""
+    import dataclasses
+
+    cfg = small_config(repo_root, 2, n_envs=10)
+    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"),
+                                  kind_weights=())
+    return dataclasses.replace(cfg.env, terrain=terrain, curriculum=dataclasses.replace(
+        cfg.env.curriculum, n_levels=n_levels, init_max_level=init_max_level))
+
+
 def test_resume_with_kind_weights_gives_each_kind_its_share(repo_root, small_config):
     """terrain.kind_weights: a resumed run with the last kind weighted 2 puts ~40 % of the envs on it, spread over
     the env indices; the note names the shares."""
@@ -127,11 +138,8 @@ def test_resume_with_kind_weights_gives_each_kind_its_share(repo_root, small_con
 
     from jumper_train.env import JumperEnv, assign_kinds
 
-    cfg = small_config(repo_root, 2, n_envs=10)
-    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"),
-                                  kind_weights=())
-    env_cfg = dataclasses.replace(cfg.env, terrain=terrain,
-                                  curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=2, init_max_level=1))
+    env_cfg = _four_kinds(repo_root, small_config, n_levels=2, init_max_level=1)
+    terrain = env_cfg.terrain
     old = JumperEnv(env_cfg, 2, seed=0)
     old.reset()
     weighted = dataclasses.replace(env_cfg, terrain=dataclasses.replace(terrain, kind_weights=(1.0, 1.0, 1.0, 2.0)))
@@ -170,11 +178,8 @@ def test_an_env_moved_to_another_kind_on_resume_starts_its_curriculum_afresh(rep
 
     from jumper_train.env import JumperEnv
 
-    cfg = small_config(repo_root, 2, n_envs=10)
-    terrain = dataclasses.replace(cfg.env.terrain, kinds=("T3_rough", "T4_slope", "T4_stairs", "T5_gap"),
-                                  kind_weights=())
-    env_cfg = dataclasses.replace(cfg.env, terrain=terrain,
-                                  curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=10, init_max_level=0))
+    env_cfg = _four_kinds(repo_root, small_config, n_levels=10, init_max_level=0)
+    terrain = env_cfg.terrain
     old = JumperEnv(env_cfg, 2, seed=0)
     old.reset()
     old.curriculum.levels[:] = 6
