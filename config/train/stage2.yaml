@@ -54,12 +54,17 @@ env:
   # gap_m from iteration 11200 (session 8): level 0 5 cm, level 1 the paper's level-0 10 cm, levels 5/9 its 35/60 cm.
   # At 11122, 48 of 64 level-0 (10 cm) episodes hopped in place to the time-out within 0.5 m of the spawn, the pit
   # in view, and 1 got past the first gap: falling in (-200) had taught it to stop short, and no episode showed it
-  # a crossing. A 5 cm gap is one row of the 0.1 m body scan and a foot sphere (4.4 cm) seldom drops into it
+  # a crossing. A 5 cm gap is one row of the 0.1 m body scan and a foot sphere (4.4 cm) seldom drops into it.
+  # By 12000 it stopped short of the 5 cm gaps too (15 of 32 time-outs, furthest +x median 0.76 m, the gap at 0.975):
+  # a hop of ~15 cm lands a foot that does not adjust its stride in or on a 5 cm gap about half the time, and each
+  # miss was a fall. pit_depth_m from iteration ~12100: trenches 5 / 10 / 30 cm deep at levels 0 / 1 / 2 (a missed
+  # foot hops out; fell_in_pit is at -0.3 m), 1 m pits from level 3
   # kind_weights [1.25, 0.5, 1.25, 2] from iteration ~11600: the slope sat at mean level 8.3 of 9 (eval 99/98/96/84 %
   # at levels 0/3/6/9, iteration 11122) while stairs (3 % at level 3) and rough ground (17 %) lagged
   terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], kind_weights: [1.25, 0.5, 1.25, 2], seed: 0,
             params: {resolution_m: 0.025, collision: boxes, border_m: 3.0,
-                     gap: {gap_m: [[0, 0.05], [5, 0.35], [9, 0.60]]}}}
+                     gap: {gap_m: [[0, 0.05], [5, 0.35], [9, 0.60]],
+                           pit_depth_m: [[0, 0.05], [1, 0.10], [2, 0.30], [3, 1.0], [9, 1.0]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
   # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the

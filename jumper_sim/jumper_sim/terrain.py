@@ -17,7 +17,8 @@ Kinds (paper Tables III-IV, Sec. V):
   T4_slope      a ridge: ramp up at `slope` (rise/run) then down again, after a 2.0 m platform.
   T4_stairs     straight stairs up then down (a stair hill) with tread 0.3 m, after a 3.0 m platform.
                 The paper's "T4 slope and stairs" task is the two sub-kinds together.
-  T5_gap        gaps of width `gap_m` into a pit (pit_depth_m deep) separated by landings of landing_m.
+  T5_gap        gaps of width `gap_m` into a pit (pit_depth_m deep, or gap.pit_depth_m's ramp) separated by
+                landings of landing_m.
   T6_stones     square stones (stone_size_m, flat tops at 0) on a pit, stone_gap_m apart in x and y; each column
                 of stones has a seeded random y phase, so the stones are not aligned from column to column. The
                 paper's Table IV "Gap" column (10/35/60 cm) is read as the entry gap between the start platform and
@@ -315,9 +316,14 @@ class GapConfig:
     gap_m: Ramp = ((0, 0.10), (5, 0.35), (9, 0.60))
     landing_m: float = 1.0
     start_platform_m: float = 2.0
+    # None: the terrain's pit_depth_m at every level. A ramp makes the easy levels trenches a missed foot can hop
+    # out of (e.g. 5 cm deep at level 0) and the harder ones pits
+    pit_depth_m: Ramp | None = None
 
     def __post_init__(self) -> None:
         _check_ramp(self.gap_m, "gap_m", high=4.0)
+        if self.pit_depth_m is not None:
+            _check_ramp(self.pit_depth_m, "pit_depth_m", low=0.01, high=10.0)
         _positive(self.landing_m, "landing_m")
         _positive(self.start_platform_m, "start_platform_m")
 
@@ -601,16 +607,17 @@ def _build_block(kind: str, level: int, seed: int, cfg: TerrainConfig) -> _Block
         if gap < 2:
             raise ConfigError(f"gap.gap_m {level_value(gc.gap_m, level):.3f} m at level {level} must span at least "
                               f"two grid cells (resolution_m {res})")
+        depth = cfg.pit_depth_m if gc.pit_depth_m is None else level_value(gc.pit_depth_m, level)
         # the pit samples of a gap of `gap` cells: the top surface ends at sample a-1 and resumes at a+gap-1
         start, n_gaps, gap_starts = platform, 0, []
         while start + gap - 1 + landing <= nx - goal_cells:
-            heights[:, start:start + gap - 1] = -cfg.pit_depth_m
+            heights[:, start:start + gap - 1] = -depth
             gap_starts.append((start - 1) * res)
             start += gap + landing  # the landing's top spans `landing` cells between two gaps
             n_gaps += 1
         return _Block(heights, gc.start_platform_m, {
             "gap_m": gap * res, "n_gaps": float(n_gaps), "landing_m": landing * res,
-            "pit_depth_m": cfg.pit_depth_m, "first_gap_x_local_m": gap_starts[0] if gap_starts else math.nan,
+            "pit_depth_m": depth, "first_gap_x_local_m": gap_starts[0] if gap_starts else math.nan,
             "start_platform_m": platform * res})
 
     if kind == "T6_stones":

@@ -206,6 +206,21 @@ def test_gap_width(level, expected):
     assert np.all(terrain.height_field.heights_m[:, pit_cols] < -0.5)
 
 
+def test_gap_depth_ramp_makes_the_easy_levels_trenches():
+    """gap.pit_depth_m: 5 cm deep at level 0 (a missed foot hops out), 1 m from level 2; the width ramp unchanged."""
+    ramp = ((0, 0.05), (2, 1.0), (9, 1.0))
+    cfg = dataclasses.replace(CFG, gap=dataclasses.replace(CFG.gap, pit_depth_m=ramp))
+    for level, depth in ((0, 0.05), (1, 0.525), (2, 1.0), (9, 1.0)):
+        terrain = T.make_terrain("T5_gap", level, cfg=cfg)
+        assert terrain.height_field.heights_m.min() == pytest.approx(-depth)
+        assert terrain.features["pit_depth_m"] == pytest.approx(depth)
+        assert terrain.features["gap_m"] == pytest.approx(T.make_terrain("T5_gap", level).features["gap_m"])
+    with pytest.raises(ConfigError, match="pit_depth_m"):
+        T.GapConfig(pit_depth_m=((0, 0.0), (9, 1.0)))
+    with pytest.raises(ConfigError, match="pit_depth_m"):
+        T.GapConfig(pit_depth_m=((0, 0.05), (5, 1.0)))  # must reach level 9
+
+
 @pytest.mark.parametrize("level, size, stone_gap, entry",
                          [(0, 0.50, 0.05, 0.10), (5, 0.25, 0.15, 0.35), (9, 0.125, 0.25, 0.60)])
 def test_stepping_stones(level, size, stone_gap, entry):
