@@ -142,9 +142,9 @@ def test_probe_guide_runs_an_earlier_policy_alone_in_a_later_stage(repo_root, st
     """A stage-0 policy in the stage-2 env on a gap tile: every episode is accounted for by how it ended."""
     from jumper_train.eval import probe_guide
 
-    r = probe_guide(stage0_policy, 2, "T5_gap", level=2, episodes=3)
+    r = probe_guide(stage0_policy, 2, "T5_gap", level=4, episodes=3)
     assert r["episodes"] == 3 and sum(r["ended_by"].values()) == 3
-    assert 0.0 <= r["success_pct"] <= 100.0 and r["tile_features"]["gap_m"] > 0.1  # stage 2: 5 cm at 0, 10 at 1
+    assert 0.0 <= r["success_pct"] <= 100.0 and r["tile_features"]["gap_m"] > 0.1  # stage 2: 5 cm at 0, 10 at 1-3
     q = r["x_max_m_quantiles"]
     assert q[0.1] <= q[0.5] <= q[0.9]
     with pytest.raises(ValueError, match="episodes"):
