@@ -41,9 +41,18 @@ class Curriculum:
         self.active = np.ones((n_envs, cfg.axes), dtype=bool) if active_axes is None else np.asarray(active_axes)
         if self.active.shape != (n_envs, cfg.axes) or not self.active[:, 0].all():
             raise ValueError(f"active_axes must be (n_envs, {cfg.axes}) bool with axis 0 always active")
-        self.levels = rng.integers(0, cfg.init_max_level + 1, size=(n_envs, cfg.axes)) * self.active
+        self.levels = np.zeros((n_envs, cfg.axes), dtype=np.int64)
         self.success_streak = np.zeros(n_envs, dtype=np.int64)
         self.failure_streak = np.zeros(n_envs, dtype=np.int64)
+        self.restart(np.arange(n_envs), rng)
+
+    def restart(self, env_ids: np.ndarray, rng: np.random.Generator) -> None:
+        """These envs start afresh: a level in [0, init_max_level] on each active axis, no streak."""
+        env_ids = np.asarray(env_ids)
+        self.levels[env_ids] = rng.integers(0, self.cfg.init_max_level + 1,
+                                            size=(env_ids.size, self.cfg.axes)) * self.active[env_ids]
+        self.success_streak[env_ids] = 0
+        self.failure_streak[env_ids] = 0
 
     @property
     def level(self) -> np.ndarray:

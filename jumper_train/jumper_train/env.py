@@ -638,13 +638,10 @@ class JumperEnv:
             saved_kinds = kinds
         old = np.array([saved_kinds[k] if k < len(saved_kinds) else "" for k in old_kind_ids])
         moved = np.flatnonzero(old != np.array(kinds)[self.kind_ids])
-        c = self.curriculum
-        top = c.cfg.init_max_level
-        c.levels[moved] = self.rng.integers(0, top + 1, size=(moved.size, c.cfg.axes)) * c.active[moved]
-        c.success_streak[moved] = 0
-        c.failure_streak[moved] = 0
+        self.curriculum.restart(moved, self.rng)
         if moved.size:
-            self.resume_note += f"; {moved.size} envs on a new kind start its curriculum at levels 0-{top}"
+            self.resume_note += (f"; {moved.size} envs on a new kind start its curriculum at levels "
+                                 f"0-{self.curriculum.cfg.init_max_level}")
 
     def _reassign_kinds(self, state: dict[str, Any]) -> str | None:
         """A run resumed with other terrain kinds (a kind added to the config) or other kind weights: every env
