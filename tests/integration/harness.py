@@ -137,6 +137,14 @@ class Stream:
 
 
 class Probe:
+    """The test's own node, spun by one executor thread.
+
+    Every entity is created and destroyed on that thread (as an executor task, which runs before the executor
+    gathers its next wait set). rclpy's executor does not tolerate a subscription or publisher destroyed from another
+    thread while it builds a wait set: the entity's QoS event handler then raises InvalidHandle in the executor and
+    the probe stops hearing anything (seen in CI as five tests failing after one unsubscribe).
+    """
+
     def __init__(self, domain_id: int, name: str = "integration_probe") -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -166,31 +174,59 @@ class Probe:
             raise AssertionError("the probe's executor thread stopped"
                                  + (f":\n{self._error}" if self._error else " (spin returned)"))
 
+    def on_executor(self, fn: Callable[[], Any], timeout_s: float = 10.0) -> Any:
+        """Run fn on the executor thread between two waits and return its result (its exception is raised here)."""
+        self.check_alive()
+        outcome: dict[str, Any] = {}
+
+        def task() -> None:
+            try:
+                outcome["value"] = fn()
+            except BaseException as exc:  # handed to the caller: an exception in a task would stop the executor
+                outcome["error"] = exc
+
+        done = self.executor.create_task(task)
+        deadline = time.monotonic() + timeout_s
+        while not done.done():
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the probe's executor did not run {fn} within {timeout_s} s")
+            time.sleep(0.005)
+        if "error" in outcome:
+            raise outcome["error"]
+        return outcome.get("value")
+
     def subscribe(self, msg_type, topic: str, qos) -> Stream:
         stream = Stream(topic)
-        stream.subscription = self._subs[stream] = self.node.create_subscription(msg_type, topic, stream._add, qos)
+        sub = self.on_executor(lambda: self.node.create_subscription(msg_type, topic, stream._add, qos))
+        stream.subscription = self._subs[stream] = sub
         return stream
 
     def unsubscribe(self, stream: Stream) -> None:
-        self.node.destroy_subscription(self._subs.pop(stream))
+        sub = self._subs.pop(stream)
+        self.on_executor(lambda: self.node.destroy_subscription(sub))
 
     def publisher(self, msg_type, topic: str, qos):
-        return self.node.create_publisher(msg_type, topic, qos)
+        return self.on_executor(lambda: self.node.create_publisher(msg_type, topic, qos))
+
+    def destroy_publisher(self, publisher) -> None:
+        self.on_executor(lambda: self.node.destroy_publisher(publisher))
 
     def call(self, srv_type, name: str, request, timeout_s: float = 20.0):
-        client = self.node.create_client(srv_type, name)
+        client = self.on_executor(lambda: self.node.create_client(srv_type, name))
         try:
             if not client.wait_for_service(timeout_sec=timeout_s):
                 raise AssertionError(f"service {name} not available after {timeout_s} s")
             future = client.call_async(request)
             deadline = time.monotonic() + timeout_s
             while not future.done() and time.monotonic() < deadline:
+                self.check_alive()
                 time.sleep(0.01)
             if not future.done():
                 raise AssertionError(f"no answer from {name} within {timeout_s} s")
             return future.result()
         finally:
-            self.node.destroy_client(client)
+            self.on_executor(lambda: self.node.destroy_client(client))
 
     def topic_types(self) -> dict[str, list[str]]:
         return dict(self.node.get_topic_names_and_types())

@@ -361,7 +361,7 @@ def test_malformed_joint_states_are_rejected_and_the_controller_keeps_running(st
         assert max(H.seconds(m.header.stamp) for m in stack.commands.msgs()) > t0
         stack.launcher.check_alive()
     finally:
-        stack.probe.node.destroy_publisher(pub)
+        stack.probe.destroy_publisher(pub)
         stack.probe.unsubscribe(diagnostics)
 
 
@@ -405,7 +405,7 @@ def test_malformed_joint_commands_are_rejected_and_both_nodes_keep_running(stack
         assert not _terminated(stack), stack.episodes.last()
         assert "Traceback" not in stack.sim.tail(400) and "Traceback" not in stack.controller.tail(400)
     finally:
-        stack.probe.node.destroy_publisher(pub)
+        stack.probe.destroy_publisher(pub)
 
 
 # -- episodes and the e-stop ----------------------------------------------------------------------------------------
@@ -463,4 +463,4 @@ def test_the_estop_latches_damping_until_an_explicit_reset(stack):
         assert reply.success, reply.message
         stack.wait_mode(H.POLICY, 60.0)  # PASSIVE -> STAND -> POLICY by autostart after the reset
     finally:
-        stack.probe.node.destroy_publisher(estop)
+        stack.probe.destroy_publisher(estop)
