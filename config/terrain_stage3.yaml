@@ -8,7 +8,13 @@ terrain:
   tile_size_x_m: 10.0
   tile_size_y_m: 4.0
   collision: boxes
+  # trenches at the easy levels (session 9; stage3.yaml says why): gaps 5 x 5 and 10 x 10 cm, then 10 cm wide and
+  # 30 / 50 / 75 / 100 cm deep at levels 2-5 (level 5 = the paper's level 0); stones over a floor 5-75 cm down at
+  # levels 0-4 and the 1 m pit from 5
   gap:
     start_platform_m: 4.0
+    gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.60]]
+    pit_depth_m: &trench_depth [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75], [5, 1.0], [9, 1.0]]
   stones:
     start_platform_m: 4.0
+    pit_depth_m: *trench_depth   # the same depth ramp

@@ -58,16 +58,21 @@ env:
   # By 12000 it stopped short of the 5 cm gaps too (15 of 32 time-outs, furthest +x median 0.76 m, the gap at 0.975):
   # a hop of ~15 cm lands a foot that does not adjust its stride in or on a 5 cm gap about half the time, and each
   # miss was a fall. pit_depth_m from iteration ~12100: trenches 5 / 10 / 30 cm deep at levels 0 / 1 / 2 (a missed
-  # foot hops out; fell_in_pit is at -0.3 m), 1 m pits from level 3. At 12500: 69 % on level 0 (over all 4 gaps,
+  # foot hops out; fell_in_pit is at -0.3 m), 1 m pits from level 3 (until 14320, below). At 12500: 69 % on level 0 (over all 4 gaps,
   # 9.5 m), 31 % on level 1, 0 % on level 2 (17.5 cm wide, 30 cm deep) and on the 10 cm / 1 m gap. From ~12570 the
   # width waits for the depth: levels 0-3 are 5 x 5, 10 x 10, 10 x 30 and 10 x 100 cm (level 3 = the paper's level
-  # 0 and stage 3's), then the width grows to 60 cm at level 9 (the paper's 35 cm at our level 6)
+  # 0 and stage 3's), then the width grows to 60 cm at level 9 (the paper's 35 cm at our level 6).
+  # From iteration ~14320 (session 9) the depth grows over three levels: 10 cm wide, 30 / 50 / 75 / 100 cm deep at
+  # levels 2-5 (level 5 = the paper's level 0 and stage 3's), then 22.5 / 35 / 47.5 / 60 cm wide at 6-9. Snapshot
+  # 14250 crossed the 10 x 30 cm gaps in 62 % of 32 episodes (median furthest 6.7 m) but fell in all 32 on 10 x 100,
+  # at a median 0.38 m from the spawn, 1.6 m short of the first pit: a pit 1 m deep, in view, was a height it had
+  # never seen (0.3 m at most), not a gap it missed
   # kind_weights [1.25, 0.5, 1.25, 2] from iteration ~11600: the slope sat at mean level 8.3 of 9 (eval 99/98/96/84 %
   # at levels 0/3/6/9, iteration 11122) while stairs (3 % at level 3) and rough ground (17 %) lagged
   terrain: {kinds: [T3_rough, T4_slope, T4_stairs, T5_gap], kind_weights: [1.25, 0.5, 1.25, 2], seed: 0,
             params: {resolution_m: 0.025, collision: boxes, border_m: 3.0,
-                     gap: {gap_m: [[0, 0.05], [1, 0.10], [3, 0.10], [9, 0.60]],
-                           pit_depth_m: [[0, 0.05], [1, 0.10], [2, 0.30], [3, 1.0], [9, 1.0]]}}}
+                     gap: {gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.60]],
+                           pit_depth_m: [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75], [5, 1.0], [9, 1.0]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 1, init_max_level: 2, promote_after: 2, demote_after: 2}
   # tracks run along +x: command forward progress, start facing it. A quarter of the episodes hold still (zero
   # command): with every episode moving, iterations 0-1300 of the session-4 run stayed at 3-4 s episodes (the

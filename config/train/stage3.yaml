@@ -41,9 +41,19 @@ env:
   # a pit (T3/T4): with one in view its kick-up failed at ~1.1 s (illegal contact) in 64 of 64 level-0 episodes;
   # with 4 m, 4 of 64 ended within 3 s (tests/jumper_train/test_env.py checks the pit stays out of view). 10 m
   # tiles keep the default tiles' 5 m of gaps or stones between the platform and the 1 m goal strip.
+  # Attempt 2 (session 9): the easy levels are trenches, as stage 2's gap ramp (stage2.yaml). Gaps: 5 x 5, 10 x 10,
+  # then 10 cm wide 30 / 50 / 75 / 100 cm deep at levels 2-5 (level 5 = the paper's level 0), 22.5-60 cm wide at
+  # 6-9. Stones: the floor under the stones 5 / 10 / 30 / 50 / 75 cm down at gap levels 0-4 and the 1 m pit from 5;
+  # the stone sizes and gaps keep Table IV's ramps. Attempt 1's learner stopped at (or toppled into) the first 1 m
+  # pit and never crossed one. The stage-2 guide 14750 alone in this env (32 episodes per row, 0.5 m/s towards the
+  # goal): goal reached at gap levels 1 / 2 / 3 in 91 / 97 / 41 %, stones levels 0 / 1 / 2 in 16 / 6 / 0 %; with the
+  # paper's 1 m pits under the level-0 stones 0 % (it fell 0.5 m before the stones, the pit in view)
   terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true,
-            params: {tile_size_x_m: 10.0, tile_size_y_m: 4.0, collision: boxes, gap: {start_platform_m: 4.0},
-                     stones: {start_platform_m: 4.0}}}
+            params: {tile_size_x_m: 10.0, tile_size_y_m: 4.0, collision: boxes,
+                     gap: {start_platform_m: 4.0, gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.60]],
+                           pit_depth_m: &trench_depth [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75],
+                                                       [5, 1.0], [9, 1.0]]},
+                     stones: {start_platform_m: 4.0, pit_depth_m: *trench_depth}}}   # the same depth ramp
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
   commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5]}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With

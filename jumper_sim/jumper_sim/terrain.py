@@ -19,7 +19,8 @@ Kinds (paper Tables III-IV, Sec. V):
                 The paper's "T4 slope and stairs" task is the two sub-kinds together.
   T5_gap        gaps of width `gap_m` into a pit (pit_depth_m deep, or gap.pit_depth_m's ramp) separated by
                 landings of landing_m.
-  T6_stones     square stones (stone_size_m, flat tops at 0) on a pit, stone_gap_m apart in x and y; each column
+  T6_stones     square stones (stone_size_m, flat tops at 0) on a pit (pit_depth_m deep, or stones.pit_depth_m's
+                ramp), stone_gap_m apart in x and y; each column
                 of stones has a seeded random y phase, so the stones are not aligned from column to column. The
                 paper's Table IV "Gap" column (10/35/60 cm) is read as the entry gap between the start platform and
                 the first stone column: the paper's level-5 figure quotes jumps "from 15 cm to 35 cm", which are the
@@ -336,11 +337,16 @@ class StonesConfig:
     stone_gap_m: Ramp = ((0, 0.05), (5, 0.15), (9, 0.25))
     entry_gap_m: Ramp = ((0, 0.10), (5, 0.35), (9, 0.60))
     start_platform_m: float = 2.0
+    # None: the terrain's pit_depth_m at every level. A ramp, as gap.pit_depth_m, puts the easy levels' stones on
+    # a shallow floor (a missed foot stands on it) and the harder ones over a pit
+    pit_depth_m: Ramp | None = None
 
     def __post_init__(self) -> None:
         _check_ramp(self.stone_size_m, "stone_size_m", high=4.0)
         _check_ramp(self.stone_gap_m, "stone_gap_m", high=4.0)
         _check_ramp(self.entry_gap_m, "entry_gap_m", high=4.0)
+        if self.pit_depth_m is not None:
+            _check_ramp(self.pit_depth_m, "pit_depth_m", low=0.01, high=10.0)
         _positive(self.start_platform_m, "start_platform_m")
 
 
@@ -632,7 +638,8 @@ def _build_block(kind: str, level: int, seed: int, cfg: TerrainConfig) -> _Block
                 f"{level_value(sc.entry_gap_m, level):.3f} m must span at least two grid cells, the stone "
                 f"{level_value(sc.stone_size_m, level):.3f} m one (resolution_m {res})")
         pitch = stone + stone_gap
-        heights[:, platform:] = -cfg.pit_depth_m
+        depth = cfg.pit_depth_m if sc.pit_depth_m is None else level_value(sc.pit_depth_m, level)
+        heights[:, platform:] = -depth
         x = platform + entry - 1  # first sample of the first column's top
         n_columns = 0
         rows = np.arange(ny)
@@ -649,7 +656,7 @@ def _build_block(kind: str, level: int, seed: int, cfg: TerrainConfig) -> _Block
         heights[:, last_end + stone_gap:] = 0.0
         return _Block(heights, sc.start_platform_m, {
             "stone_size_m": stone * res, "stone_gap_m": stone_gap * res, "entry_gap_m": entry * res,
-            "pitch_m": pitch * res, "n_columns": float(n_columns), "pit_depth_m": cfg.pit_depth_m,
+            "pitch_m": pitch * res, "n_columns": float(n_columns), "pit_depth_m": depth,
             "first_stone_x_local_m": (platform + entry - 1) * res, "start_platform_m": platform * res})
 
     raise AssertionError(f"kind {kind} has no builder")  # unreachable: kinds are checked first

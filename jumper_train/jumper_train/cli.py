@@ -150,17 +150,18 @@ def cmd_eval(args) -> int:
 
 
 def cmd_probe_guide(args) -> int:
-    from .eval import probe_guide
+    from .eval import parse_levels, probe_guide, tile_words
 
-    r = probe_guide(args.guide, args.stage, args.terrain, args.level, args.episodes, args.seed, args.config)
-    q = r["x_max_m_quantiles"]
-    print(f"{r['guide']} alone in the stage-{r['stage']} env, {r['terrain']} level {r['level']}, {r['episodes']} "
-          f"episodes (seed {r['seed']}): success {r['success_pct']:.0f} %")
-    print("  ended by: " + ", ".join(f"{k} {v}" for k, v in r["ended_by"].items()))
-    print("  furthest +x from the spawn (m), quantiles 10/25/50/75/90 %: "
-          + " / ".join(f"{q[k]:.2f}" for k in sorted(q)))
-    if r["tile_features"]:
-        print("  tile: " + ", ".join(f"{k} {v:g}" for k, v in r["tile_features"].items()))
+    for level in parse_levels(args.level):
+        r = probe_guide(args.guide, args.stage, args.terrain, level, args.episodes, args.seed, args.config)
+        q = r["x_max_m_quantiles"]
+        print(f"{r['guide']} alone in the stage-{r['stage']} env, {r['terrain']} level {r['level']}, "
+              f"{r['episodes']} episodes (seed {r['seed']}): success {r['success_pct']:.0f} %")
+        print("  ended by: " + ", ".join(f"{k} {v}" for k, v in r["ended_by"].items()))
+        print("  furthest +x from the spawn (m), quantiles 10/25/50/75/90 %: "
+              + " / ".join(f"{q[k]:.2f}" for k in sorted(q)))
+        if r["tile_features"]:
+            print("  tile: " + tile_words(r["tile_features"]))
     return 0
 
 
@@ -246,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("guide", help="policy .onnx (or checkpoint .pt) of an earlier stage")
     p.add_argument("--stage", type=int, choices=(1, 2, 3), required=True, help="the stage whose env it runs in")
     p.add_argument("--terrain", default="flat", help="flat, T1_balancing ... T6_stones")
-    p.add_argument("--level", type=int, default=0)
+    p.add_argument("--level", default="0", help="curriculum level 0-9, or several: '1,3' or '1-4' (one probe each)")
     p.add_argument("--episodes", type=int, default=48)
     p.add_argument("--seed", type=int, default=10_000)
     p.add_argument("--config", help="stage YAML (default config/train/stage<N>.yaml)")

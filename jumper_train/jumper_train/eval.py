@@ -87,7 +87,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
 
     policy = pathlib.Path(policy)
     contract = read_from_onnx(policy)
-    cfg = load_train_config(config or CONFIG_DIR / f"stage{contract.stage}.yaml")
+    config_path = pathlib.Path(config) if config else CONFIG_DIR / f"stage{contract.stage}.yaml"
+    cfg = load_train_config(config_path)
     if episodes < 1 or episodes > MAX_EVAL_ENVS:
         raise ValueError(f"--episodes must be in 1..{MAX_EVAL_ENVS}, got {episodes}")
     if not 0 <= level <= 9:
@@ -131,11 +132,28 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     success = np.array([r["success"] for r in records], dtype=float)
     return {
         "policy": str(policy), "stage": contract.stage, "terrain": terrain, "level": level, "seed": seed,
+        # which config built the terrain, and what its tile at this level is (a level means what the config says)
+        "config": _display_path(config_path),
+        "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {},
         "episodes": len(records), "metrics": summary,
         "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},
         "mean_episode_length_s": float(np.mean([r["length"] for r in records]) * env.dt),
         "per_episode": records,
     }
+
+
+def tile_words(features: dict[str, float]) -> str:
+    """A tile's realised features as 'gap_m 0.1, n_gaps 4, ...'."""
+    return ", ".join(f"{k} {v:g}" for k, v in features.items())
+
+
+def _display_path(path: pathlib.Path) -> str:
+    """The path relative to the repository when it is inside it (reports stay the same across checkouts)."""
+    resolved = path.resolve()
+    try:
+        return str(resolved.relative_to(CONFIG_DIR.parents[1]))
+    except ValueError:
+        return str(resolved)
 
 
 def parse_levels(text: str | int) -> tuple[int, ...]:
@@ -196,9 +214,13 @@ def markdown(result: dict[str, Any]) -> str:
     m = result["metrics"]
     row = (f"| {result['stage']} | {result['terrain']} | " + " | ".join(_fmt(m[k]) for k in METRICS)
            + f" | {result['level']} | {result['success_pct']['mean']:.0f}% |")
-    return (f"Evaluation of `{result['policy']}`: {result['episodes']} episodes, seed {result['seed']}, mean "
+    # reports written before the config was recorded have neither key
+    source = f", config `{result['config']}`" if result.get("config") else ""
+    tile = result.get("tile_features") or {}
+    tile_line = f"Tile at this level: {tile_words(tile)}\n\n" if tile else ""
+    return (f"Evaluation of `{result['policy']}`: {result['episodes']} episodes, seed {result['seed']}{source}, mean "
             f"episode length {result['mean_episode_length_s']:.2f} s (definitions: jumper_train/eval.py)\n\n"
-            f"{head}\n{sep}\n{row}\n")
+            f"{tile_line}{head}\n{sep}\n{row}\n")
 
 
 def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:

@@ -221,6 +221,21 @@ def test_gap_depth_ramp_makes_the_easy_levels_trenches():
         T.GapConfig(pit_depth_m=((0, 0.05), (5, 1.0)))  # must reach level 9
 
 
+def test_stones_depth_ramp_puts_the_easy_levels_on_a_shallow_floor():
+    """stones.pit_depth_m: the floor under the stones 5 cm down at level 0, 1 m from level 2; the stones unchanged."""
+    ramp = ((0, 0.05), (2, 1.0), (9, 1.0))
+    cfg = dataclasses.replace(CFG, stones=dataclasses.replace(CFG.stones, pit_depth_m=ramp))
+    for level, depth in ((0, 0.05), (1, 0.525), (2, 1.0), (9, 1.0)):
+        terrain = T.make_terrain("T6_stones", level, seed=11, cfg=cfg)
+        nominal = T.make_terrain("T6_stones", level, seed=11)
+        assert terrain.height_field.heights_m.min() == pytest.approx(-depth)
+        assert terrain.features["pit_depth_m"] == pytest.approx(depth)
+        # the same stones: every sample that is a top in one is a top in the other
+        np.testing.assert_array_equal(terrain.height_field.heights_m == 0.0, nominal.height_field.heights_m == 0.0)
+    with pytest.raises(ConfigError, match="pit_depth_m"):
+        T.StonesConfig(pit_depth_m=((0, 0.0), (9, 1.0)))
+
+
 @pytest.mark.parametrize("level, size, stone_gap, entry",
                          [(0, 0.50, 0.05, 0.10), (5, 0.25, 0.15, 0.35), (9, 0.125, 0.25, 0.60)])
 def test_stepping_stones(level, size, stone_gap, entry):
@@ -485,4 +500,8 @@ def test_course_files_by_stage(repo_root):
     stage3 = T.load_terrain_config(T.course_config_path(3))
     assert T.course_config_path(3).parent == T.config_path().parent
     assert stage3.gap.start_platform_m == stage3.stones.start_platform_m == 4.0 and stage3.tile_size_x_m == 10.0
-    assert stage3.gap.gap_m == T.TerrainConfig().gap.gap_m  # the rest is terrain.yaml's
+    # trenches at the easy levels; level 5 is the paper's level-0 gap (10 cm over a 1 m pit), 60 cm at level 9
+    assert T.level_value(stage3.gap.gap_m, 5) == pytest.approx(0.10)
+    assert T.level_value(stage3.gap.pit_depth_m, 5) == T.level_value(stage3.stones.pit_depth_m, 5) == 1.0
+    assert T.level_value(stage3.gap.gap_m, 9) == T.level_value(T.TerrainConfig().gap.gap_m, 9)
+    assert stage3.stones.stone_size_m == T.TerrainConfig().stones.stone_size_m  # the rest is terrain.yaml's

@@ -169,9 +169,9 @@ def test_leaving_the_terrain_cuts_the_episode_as_a_time_out(repo_root, small_con
 
 
 def test_stage3_spawns_keep_the_first_pit_out_of_the_guides_view(repo_root, small_config):
-    """Stage 3's guide is the stage-2 policy, which never saw a pit (T3/T4): its kick-up failed whenever one was in
+    """Stage 3's first guide was a stage-2 policy that never saw a pit (T3/T4): its kick-up failed whenever one was in
     its body heightmap. From every stage-3 spawn the ground stays flat for the grid's reach (half its length) plus
-    the 1 m the guide moves during its window, and a pit does lie beyond that (the terrain is not trivial)."""
+    the 1 m the guide moves during its window, and a pit as deep as the tile's does lie beyond that."""
     cfg = small_config(repo_root, 3, n_envs=8)
     env = JumperEnv(dataclasses.replace(cfg.env, init=dataclasses.replace(
         cfg.env.init, random_initial_episode_step=False)), 3, seed=0)
@@ -190,7 +190,9 @@ def test_stage3_spawns_keep_the_first_pit_out_of_the_guides_view(repo_root, smal
             assert near.min() > -0.05, (cfg.env.terrain.kinds[kind], level, near.min())
             ahead = env.terrain_height(np.stack([spawn[0] + np.arange(reach, 4.0, 0.025),
                                                  np.full(int(np.ceil((4.0 - reach) / 0.025)), spawn[1])], -1))
-            assert ahead.min() < -0.5
+            row, column = env._tiles(np.arange(1))
+            depth = env.playground.tiles[int(row[0])][int(column[0])].features["pit_depth_m"]
+            assert depth >= 0.05 and ahead.min() == pytest.approx(-depth, abs=1e-6)  # a trench at the easy levels
             checked += 1
     assert checked == 2 * cfg.env.curriculum.n_levels
 

@@ -142,10 +142,48 @@ def test_probe_guide_runs_an_earlier_policy_alone_in_a_later_stage(repo_root, st
     """A stage-0 policy in the stage-2 env on a gap tile: every episode is accounted for by how it ended."""
     from jumper_train.eval import probe_guide
 
-    r = probe_guide(stage0_policy, 2, "T5_gap", level=4, episodes=3)
+    r = probe_guide(stage0_policy, 2, "T5_gap", level=6, episodes=3)
     assert r["episodes"] == 3 and sum(r["ended_by"].values()) == 3
-    assert 0.0 <= r["success_pct"] <= 100.0 and r["tile_features"]["gap_m"] > 0.1  # stage 2: 5 cm at 0, 10 at 1-3
+    assert 0.0 <= r["success_pct"] <= 100.0 and r["tile_features"]["gap_m"] > 0.1  # stage 2: 5 cm at 0, 10 at 1-5
     q = r["x_max_m_quantiles"]
     assert q[0.1] <= q[0.5] <= q[0.9]
     with pytest.raises(ValueError, match="episodes"):
         probe_guide(stage0_policy, 2, "T5_gap", episodes=0)
+
+
+def test_probe_guide_cli_probes_each_listed_level(repo_root, stage0_policy):
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "jumper_train.cli", "probe-guide", stage0_policy, "--stage", "2",
+                          "--terrain", "T5_gap", "--level", "0,6", "--episodes", "2"], cwd=repo_root,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    heads = [line for line in out.stdout.splitlines() if "alone in the stage-2 env" in line]
+    assert len(heads) == 2 and "T5_gap level 0," in heads[0] and "T5_gap level 6," in heads[1]
+    widths = [line for line in out.stdout.splitlines() if line.strip().startswith("tile: gap_m")]
+    assert widths[0].startswith("  tile: gap_m 0.05,") and not widths[1].startswith("  tile: gap_m 0.05,")
+    bad = subprocess.run([sys.executable, "-m", "jumper_train.cli", "probe-guide", stage0_policy, "--stage", "2",
+                          "--level", "3-1"], cwd=repo_root, capture_output=True, text=True, timeout=120)
+    assert bad.returncode != 0 and "level" in bad.stderr
+
+
+def test_eval_records_the_config_and_the_tile_it_ran_on(repo_root, tmp_path):
+    """A level means what its config says: a report names the config and the tile's realised features."""
+    from jumper_train.eval import evaluate, write_report
+
+    import yaml
+
+    config = yaml.safe_load((repo_root / "config/train/stage2.yaml").read_text())
+    config["env"]["terrain"]["params"]["gap"]["gap_m"] = [[0, 0.30], [9, 0.60]]
+    wide = tmp_path / "stage2_wide_gaps.yaml"
+    wide.write_text(yaml.safe_dump(config))
+    policy = repo_root / "models/policies/stage2/policy.onnx"
+    default = evaluate(policy, terrain="T5_gap", level=0, episodes=1, seed=7)
+    custom = evaluate(policy, terrain="T5_gap", level=0, episodes=1, seed=7, config=wide)
+    assert default["config"] == "config/train/stage2.yaml" and custom["config"] == str(wide.resolve())
+    assert default["tile_features"]["gap_m"] == pytest.approx(0.05)
+    assert custom["tile_features"]["gap_m"] == pytest.approx(0.30)
+    _, md_path = write_report(custom, tmp_path / "eval")
+    text = md_path.read_text()
+    assert str(wide.resolve()) in text and "gap_m 0.3" in text
