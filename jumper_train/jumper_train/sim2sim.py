@@ -478,8 +478,12 @@ def _sim2real_words(s2r: Any) -> str:
 
 def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
     cfg, node = harness.config, harness.node_config
-    success = ("handstand held (eval.py stage 0)" if harness.contract.stage == 0 else
-               "success: survived on the stance foot alone after the trainer's grace (counted from POLICY)")
+    if harness.contract.stage == 0:
+        success = "handstand held (eval.py stage 0)"
+    elif harness.contract.command_type == "goal":
+        success = "success: the goal region reached within the episode"
+    else:
+        success = "success: survived on the stance foot alone after the trainer's grace (counted from POLICY)"
     head = (f"sim2sim of `{harness.policy_path}` (stage {harness.contract.stage}): ControllerCore -> RobotSim, "
             f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
             f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, "

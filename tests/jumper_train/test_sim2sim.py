@@ -309,3 +309,14 @@ def test_sim2real_switches_on_the_simulators_noise_latency_and_randomisation(req
     assert len(masses) == 3
     plain.sim.reset("plane", 0, 0)
     assert float(plain.sim.sim.model_field("body_mass")[0, 1]) == pytest.approx(float(plain.sim.sim.model.body_mass[1]))
+
+
+def test_the_table_of_a_goal_policy_counts_the_goal_reached(request):
+    from jumper_train.sim2sim import LatencyRow, table
+
+    root = request.config.rootpath
+    goal = Sim2Sim(root / "models/policies/stage3/policy_in_training.onnx",
+                   Sim2SimConfig(episode_s=3.0, terrain="T5_gap", level=0))
+    assert goal.contract.command_type == "goal"
+    text = table(goal, [LatencyRow(0.0, 1, 100.0, 100.0, None, {})], 0)
+    assert "the goal region reached" in text and "stance foot alone" not in text
