@@ -150,14 +150,14 @@ def cmd_eval(args) -> int:
 
 
 def cmd_probe_guide(args) -> int:
-    from .eval import parse_levels, probe_guide, tile_words
+    from .eval import endings_words, parse_levels, probe_guide, tile_words
 
     for level in parse_levels(args.level):
         r = probe_guide(args.guide, args.stage, args.terrain, level, args.episodes, args.seed, args.config)
         q = r["x_max_m_quantiles"]
         print(f"{r['guide']} alone in the stage-{r['stage']} env, {r['terrain']} level {r['level']}, "
               f"{r['episodes']} episodes (seed {r['seed']}): success {r['success_pct']:.0f} %")
-        print("  ended by: " + ", ".join(f"{k} {v}" for k, v in r["ended_by"].items()))
+        print("  ended by: " + endings_words(r["ended_by"]))
         print("  furthest +x from the spawn (m), quantiles 10/25/50/75/90 %: "
               + " / ".join(f"{q[k]:.2f}" for k in sorted(q)))
         if r["tile_features"]:

@@ -579,6 +579,8 @@ class JumperEnv:
                 "H_hold": float(m["hold_ok"][i] / max(m["hold_steps"][i], 1.0)), "handstand_held": bool(held[k]),
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
                 "ended_by": [name for name, hit in term_hits.items() if hit[i]],
+                # which forbidden bodies touched on the last step (the illegal_contact ending's culprits)
+                "forbidden_contacts": [g for g, hit in zip(s.contact_groups, s.forbidden_contact[i]) if hit],
             })
         self.curriculum.update(ids, success, failure)
         self._reset_envs(ids)

@@ -138,8 +138,27 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         "episodes": len(records), "metrics": summary,
         "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},
         "mean_episode_length_s": float(np.mean([r["length"] for r in records]) * env.dt),
+        "ended_by": endings(records),
         "per_episode": records,
     }
+
+
+def endings(records) -> dict[str, int]:
+    """How the episodes ended, most frequent first: the termination terms joined by '+', an illegal contact with the
+    bodies that touched ('illegal_contact (FL_calf)'), '?' for one that ended on none (an eval cut off early)."""
+    counts: dict[str, int] = {}
+    for rec in records:
+        names = []
+        for name in rec["ended_by"]:
+            bodies = rec.get("forbidden_contacts") if name == "illegal_contact" else None
+            names.append(f"{name} ({', '.join(bodies)})" if bodies else name)
+        key = "+".join(names) or "?"
+        counts[key] = counts.get(key, 0) + 1
+    return dict(sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+
+
+def endings_words(counts: dict[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in counts.items())
 
 
 def tile_words(features: dict[str, float]) -> str:
@@ -218,9 +237,11 @@ def markdown(result: dict[str, Any]) -> str:
     source = f", config `{result['config']}`" if result.get("config") else ""
     tile = result.get("tile_features") or {}
     tile_line = f"Tile at this level: {tile_words(tile)}\n\n" if tile else ""
+    ends = result.get("ended_by")  # reports written before the endings were recorded have none
+    ends_line = f"Episodes ended by: {endings_words(ends)}\n\n" if ends else ""
     return (f"Evaluation of `{result['policy']}`: {result['episodes']} episodes, seed {result['seed']}{source}, mean "
             f"episode length {result['mean_episode_length_s']:.2f} s (definitions: jumper_train/eval.py)\n\n"
-            f"{tile_line}{head}\n{sep}\n{row}\n")
+            f"{tile_line}{ends_line}{head}\n{sep}\n{row}\n")
 
 
 def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
@@ -295,12 +316,8 @@ def probe_guide(guide: str | pathlib.Path, stage: int, terrain: str, level: int 
                 records[int(i)] = rec
         if not alive.any():
             break
-    ends: dict[str, int] = {}
-    for rec in records.values():
-        key = "+".join(rec["ended_by"]) or "?"
-        ends[key] = ends.get(key, 0) + 1
     return {"guide": str(guide), "stage": stage, "terrain": terrain, "level": level, "seed": seed,
             "episodes": len(records), "success_pct": 100.0 * float(np.mean([r["success"] for r in records.values()])),
-            "ended_by": dict(sorted(ends.items(), key=lambda kv: -kv[1])),
+            "ended_by": endings(records.values()),
             "x_max_m_quantiles": {q: float(np.quantile(x_max, q)) for q in (0.1, 0.25, 0.5, 0.75, 0.9)},
             "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {}}

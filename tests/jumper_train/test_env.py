@@ -239,3 +239,23 @@ def test_base_com_randomisation_moves_the_base_com_per_env_and_only_when_asked(r
             assert 0.0 < moved.max() <= offset and len({tuple(np.round(row, 9)) for row in ipos}) == 8
     with pytest.raises(ConfigError, match="base_com_offset_m"):
         dataclasses.replace(cfg.env.randomization, base_com_offset_m=-0.01)
+
+
+def test_an_illegal_contact_ending_names_the_bodies_that_touched(repo_root, small_config):
+    """The episode record says which forbidden bodies touched on its last step (eval's 'illegal_contact (base)')."""
+    cfg = small_config(repo_root, 3, n_envs=2)
+    env = JumperEnv(dataclasses.replace(cfg.env, init=dataclasses.replace(
+        cfg.env.init, random_initial_episode_step=False, settled_stand_fraction=0.0)), 3, seed=3)
+    env.reset()
+    env.step(np.zeros((2, 12)))  # past the first step (illegal_contact counts from episode step 1)
+    qpos = env.backend.qpos
+    root = env.backend.index.root_qpos
+    qpos[0, root + 2] = env.terrain_height(qpos[0, root:root + 2][None])[0] + 0.02  # the base on the ground
+    env.backend.set_state(np.array([0]), qpos[[0]])
+    result = env.step(np.zeros((2, 12)))
+    assert result.done[0] and not result.done[1]
+    (record,) = result.episodes
+    assert "illegal_contact" in record["ended_by"] and "base" in record["forbidden_contacts"], record["ended_by"]
+    from jumper_sim.robot import CONTACT_GROUP_NAMES
+
+    assert set(record["forbidden_contacts"]) <= set(CONTACT_GROUP_NAMES)

@@ -13,9 +13,11 @@ def test_eval_writes_paper_metrics_in_range(tmp_path, stage0_policy):
         assert 0.0 <= result["metrics"][key]["mean"] <= 1.0, key
     assert result["metrics"]["P_mono"] is None and result["metrics"]["T_reach"] is None  # not applied at stage 0
     assert 0.0 <= result["success_pct"]["mean"] <= 100.0
+    assert sum(result["ended_by"].values()) == 3  # every episode's ending counted once
     json_path, md_path = write_report(result, tmp_path)
     assert json.loads(json_path.read_text())["level"] == 0
     assert "| 0 | flat |" in md_path.read_text()
+    assert "Episodes ended by: " in md_path.read_text()
 
 
 def test_eval_refuses_a_policy_of_another_stage_config(repo_root, stage0_policy):
@@ -187,3 +189,19 @@ def test_eval_records_the_config_and_the_tile_it_ran_on(repo_root, tmp_path):
     _, md_path = write_report(custom, tmp_path / "eval")
     text = md_path.read_text()
     assert str(wide.resolve()) in text and "gap_m 0.3" in text
+
+
+def test_endings_count_the_terminations_and_name_an_illegal_contacts_bodies():
+    from jumper_train.eval import endings, endings_words
+
+    records = [{"ended_by": ["illegal_contact"], "forbidden_contacts": ["FL_calf"]},
+               {"ended_by": ["illegal_contact"], "forbidden_contacts": ["FL_calf"]},
+               {"ended_by": ["illegal_contact", "non_stance_foot_contact"], "forbidden_contacts": ["base", "FR_calf"]},
+               {"ended_by": ["goal_reached"], "forbidden_contacts": []},
+               {"ended_by": ["illegal_contact"]},  # a record from before the bodies were recorded
+               {"ended_by": []}]
+    counts = endings(records)
+    assert counts == {"illegal_contact (FL_calf)": 2, "?": 1, "goal_reached": 1, "illegal_contact": 1,
+                      "illegal_contact (base, FR_calf)+non_stance_foot_contact": 1}
+    assert list(counts)[0] == "illegal_contact (FL_calf)"  # most frequent first
+    assert endings_words({"goal_reached": 3, "?": 1}) == "goal_reached 3, ? 1"
