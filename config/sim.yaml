@@ -67,6 +67,7 @@ sim_node:
         min_base_height_m: 0.08  # base height above the terrain below it
         min_up_z: -0.25          # world z of the body up axis; a handstand has ~0, so 0 would end it (trainer: -0.25)
         forbidden_contact: true  # base, hips, thighs, calves touching the ground end the episode
+        stance_leg_may_touch: false  # true: not the stance leg's (the paper's rule; stage 3's contract says so)
         bounds_m: 0.0            # > 0: |x|, |y| from the start beyond this ends the episode (terrains: their edges)
         time_out_s: 0.0          # > 0: episode length limit
         max_drop_below_start_m: 0.3  # base this far below the start ground (fell into a T5/T6 pit) -> fall

@@ -91,7 +91,11 @@ env:
     - {name: feet_edge, weight: -1.0}
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
-    - {name: illegal_contact, params: {groups: [base, FR_hip, FL_hip, RR_hip, RL_hip, FR_thigh, FL_thigh, RR_thigh, RL_thigh, FR_calf, FL_calf, RR_calf, RL_calf]}}
+    # The paper's rule (Sec. III-B): any contact "except for the single designated leg" ends the episode, so the
+    # stance leg's hip, thigh and calf may touch (collision_count still costs each contact). Stages 1-2 and this
+    # run up to iteration 3500 forbade them too: then the stance calf on a stone or trench edge ended 23 of 32
+    # stone episodes at level 0 (probe-guide at 3400).
+    - {name: illegal_contact, params: {groups: [base, FR_hip, RR_hip, RL_hip, FR_thigh, RR_thigh, RL_thigh, FR_calf, RR_calf, RL_calf]}}
     # Monopedal rule: any foot but FL ends the episode after a 150-step (3 s) grace, as in stage 1: episodes start
     # standing on four feet, the guide window (n0 = 4 patches = 2 s) covers the stand-up, and the learner needs
     # time of its own to settle onto FL. Once the guide is scheduled out, the same 3 s cover its own stand-up.

@@ -187,6 +187,10 @@ class PolicyContract:
     # velocity policies: [low, high] of vx (m/s), vy (m/s), wz (rad/s) as trained (0 included where the trainer also
     # drew zero commands); the controller keeps /cmd_vel inside. None: not recorded (policies before the field)
     velocity_command_range: tuple[tuple[float, float], ...] | None = None
+    # the episode rule it was trained under: True = the paper's (any contact but the designated leg's ends an
+    # episode: that leg's hip, thigh and calf may touch); False = only its foot may (policies before the field). Not
+    # a controller input: simulators that judge its episodes (sim2sim, `make demo`) apply the same rule
+    stance_leg_may_touch: bool = False
 
     def __post_init__(self) -> None:
         if self.version != CONTRACT_VERSION:
@@ -224,6 +228,8 @@ class PolicyContract:
             problems.append("observation_terms is empty")
         if self.heading_control is not None and self.command_type != "velocity":
             problems.append(f"heading_control needs command_type 'velocity', got {self.command_type!r}")
+        if not isinstance(self.stance_leg_may_touch, bool):
+            problems.append(f"stance_leg_may_touch must be true or false, got {self.stance_leg_may_touch!r}")
         if self.velocity_command_range is not None:
             box = tuple(tuple(float(v) for v in axis) for axis in self.velocity_command_range)
             object.__setattr__(self, "velocity_command_range", box)

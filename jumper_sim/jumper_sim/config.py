@@ -97,7 +97,8 @@ class TerminationConfig:
     max_drop_below_start_m below the start ground (a robot that lands on its feet in a T5/T6 pit; 0 disables).
     forbidden contact (if forbidden_contact): a group of robot.CONTACT_GROUP_NAMES touching the ground, or a foot
     not in allowed_feet once the episode is allowed_feet_grace_s old (the trainer's monopedal rule has a grace: the
-    robot starts on four feet). out of bounds: the base leaves the terrain's height field, or |x| or |y| from the start
+    robot starts on four feet); with stance_leg_may_touch the stance leg's hip, thigh and calf are not forbidden (the
+    paper's rule: any contact but the designated leg's ends the episode). out of bounds: the base leaves the terrain's height field, or |x| or |y| from the start
     pose exceeds bounds_m (0 disables). time out: episode time >= time_out_s (0 disables). stance_leg: the
     designated stance foot (the foot heightmap is centred on it).
     """
@@ -108,6 +109,7 @@ class TerminationConfig:
     min_base_height_m: float = 0.08
     min_up_z: float = -0.25  # the trainer's rule in every stage: a handstand has the up axis horizontal (z ~ 0)
     forbidden_contact: bool = True
+    stance_leg_may_touch: bool = False
     bounds_m: float = 0.0
     time_out_s: float = 0.0
     max_drop_below_start_m: float = 0.3

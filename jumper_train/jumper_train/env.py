@@ -222,7 +222,16 @@ class JumperEnv:
             envelope=SafetyEnvelope(e.max_roll_rad, e.min_pitch_rad, e.max_pitch_rad, e.min_base_height_m,
                                     e.max_base_height_m),
             provenance=Provenance(config_hash="", iteration=0, env_steps=0, created_utc=""),
-            heading_control=self._heading_control_contract(), velocity_command_range=self._command_range_contract())
+            heading_control=self._heading_control_contract(), velocity_command_range=self._command_range_contract(),
+            stance_leg_may_touch=self._stance_leg_may_touch())
+
+    def _stance_leg_may_touch(self) -> bool:
+        """The paper's contact rule: no illegal_contact termination lists a link of the stance leg."""
+        links = {f"{self.cfg.stance_leg}_{part}" for part in robot.PART_NAMES}
+        for t in self.cfg.terminations:
+            if t.name == "illegal_contact" and links & set(t.params.get("groups", ("base",))):
+                return False
+        return True
 
     def _command_range_contract(self) -> tuple[tuple[float, float], ...] | None:
         """Per axis the commands drawn in training, with 0 where zero commands were drawn too; with heading

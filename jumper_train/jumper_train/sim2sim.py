@@ -233,6 +233,10 @@ class Sim2Sim:
             s2r = dataclasses.replace(self.node_config.sim.sim2real, enabled=True)
             self.node_config = dataclasses.replace(self.node_config,
                                                    sim=dataclasses.replace(self.node_config.sim, sim2real=s2r))
+        if self.contract.stance_leg_may_touch:  # judge its episodes by the contact rule it was trained under
+            rules = dataclasses.replace(self.node_config.sim.termination, stance_leg_may_touch=True)
+            self.node_config = dataclasses.replace(self.node_config, sim=dataclasses.replace(
+                self.node_config.sim, termination=rules))
         node = self.node_config
         self.heightmap_config = heightmap.load_heightmap_config(node.heightmap_config_path or None)
         # sim.yaml's "" = the course file of the policy's stage (stage 3: its 4 m start platforms), as `make demo`

@@ -63,7 +63,8 @@ def test_the_shipped_policy_stays_up_in_policy_mode(ros_env, policy_under_test, 
     stage 0 about 1 start in 5 (at the STAND -> POLICY hand-over, open). Stage 1 iteration 4484 failed 1-2 starts
     in 5 (a rear calf in the kick-up from the settled hand-over); iteration 5022, trained on that hand-over too,
     held on the first start in each run so far (models/policies/stage1/card.md)."""
-    from demo import DEFAULT_COURSE, course_sim_params, monopedal_grace_s, monopedal_sim_params  # the demo's rules
+    from demo import (DEFAULT_COURSE, contact_rule_sim_params, course_sim_params,  # the demo's rules
+                      monopedal_grace_s, monopedal_sim_params)
 
     from jumper_policy.contract import read_from_onnx
 
@@ -71,6 +72,7 @@ def test_the_shipped_policy_stays_up_in_policy_mode(ros_env, policy_under_test, 
     terrain, level = DEFAULT_COURSE.get(contract.stage, ("plane", 0))
     sim_rules = course_sim_params(contract.stage, contract.command_type)
     sim_rules.update(monopedal_sim_params(contract.stage, contract.stance_leg, monopedal_grace_s()))
+    sim_rules.update(contact_rule_sim_params(contract.stance_leg_may_touch))
     failed_starts = []
     for attempt in range(START_ATTEMPTS):
         problems = _one_start(policy_under_test, terrain, level,

@@ -50,6 +50,16 @@ def test_heading_control_round_trips_and_an_older_contract_without_it_reads_as_n
     assert contract_from_dict(older).heading_control is None
 
 
+def test_the_contact_rule_round_trips_an_older_contract_reads_as_the_strict_one_and_a_non_bool_is_refused(contract):
+    papers = dataclasses.replace(contract, stance_leg_may_touch=True)
+    assert contract_from_json(contract_to_json(papers)) == papers
+    older = contract_to_dict(papers)
+    del older["stance_leg_may_touch"]  # exported before the field existed (every policy up to session 10)
+    assert contract_from_dict(older).stance_leg_may_touch is False
+    with pytest.raises(ContractError, match="stance_leg_may_touch must be true or false, got 'yes'"):
+        contract_from_dict(dict(older, stance_leg_may_touch="yes"))
+
+
 def test_velocity_command_range_round_trips_and_is_checked(contract):
     ranged = dataclasses.replace(contract, velocity_command_range=[[0.0, 0.5], [0, 0], [-0.5, 0.5]])
     assert ranged.velocity_command_range == ((0.0, 0.5), (0.0, 0.0), (-0.5, 0.5))

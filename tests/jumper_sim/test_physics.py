@@ -260,3 +260,18 @@ def test_landing_on_the_feet_in_a_pit_is_a_fall():
     sim.sim.set_state(np.array([0]), moved)
     status = sim.status()
     assert status.termination == Termination.FALL and "pit" in status.reason
+
+
+def test_the_papers_rule_lets_the_stance_legs_links_touch_and_no_other_leg():
+    """stance_leg_may_touch: any contact but the designated leg's ends the episode (the paper's Sec. III-B)."""
+    on_left_side = StartPose(0.0, 0.0, height_m=0.155, quat_wxyz=(np.cos(-np.pi / 4), np.sin(-np.pi / 4), 0.0, 0.0))
+    reasons = {}
+    for stance, may_touch in (("FL", False), ("FL", True), ("FR", True)):
+        sim = RobotSim(SimConfig(termination=TerminationConfig(stance_leg=stance, stance_leg_may_touch=may_touch)))
+        sim.reset(start_pose=on_left_side)
+        sim.step()
+        status = sim.status()
+        reasons[stance, may_touch] = status.reason if status.termination == Termination.FORBIDDEN_CONTACT else ""
+    assert "FL_thigh" in reasons["FL", False]  # the default: only the stance foot
+    assert "FL_" not in reasons["FL", True]  # FL's hip, thigh and calf are the stance leg's
+    assert "FL_thigh" in reasons["FR", True]  # another leg's links stay forbidden

@@ -259,3 +259,11 @@ def test_an_illegal_contact_ending_names_the_bodies_that_touched(repo_root, smal
     from jumper_sim.robot import CONTACT_GROUP_NAMES
 
     assert set(record["forbidden_contacts"]) <= set(CONTACT_GROUP_NAMES)
+
+
+def test_the_contract_says_whether_the_stance_legs_links_may_touch(repo_root, small_config):
+    """Stage 3 trains under the paper's contact rule, stages 0-2 forbid the stance leg's links (the contract
+    carries it to sim2sim and `make demo`, which judge the episodes)."""
+    rules = {stage: JumperEnv(small_config(repo_root, stage, n_envs=2).env, stage, seed=0).contract.stance_leg_may_touch
+             for stage in (0, 2, 3)}
+    assert rules == {0: False, 2: False, 3: True}

@@ -320,3 +320,22 @@ def test_the_table_of_a_goal_policy_counts_the_goal_reached(request):
     assert goal.contract.command_type == "goal"
     text = table(goal, [LatencyRow(0.0, 1, 100.0, 100.0, None, {})], 0)
     assert "the goal region reached" in text and "stance foot alone" not in text
+
+
+def test_sim2sim_judges_by_the_contact_rule_in_the_contract(request, tmp_path):
+    import dataclasses
+
+    import onnx
+
+    from jumper_policy.contract import read_from_onnx, write_to_onnx
+
+    source = request.config.rootpath / "models/policies/stage3/policy_in_training.onnx"
+    rules = {}
+    for may_touch in (False, True):
+        path = tmp_path / f"stance_leg_may_touch_{may_touch}.onnx"
+        model = onnx.load(str(source))
+        write_to_onnx(model, dataclasses.replace(read_from_onnx(source), stance_leg_may_touch=may_touch))
+        onnx.save(model, str(path))
+        s2s = Sim2Sim(path, Sim2SimConfig(episode_s=3.0, terrain="T5_gap", level=0))
+        rules[may_touch] = s2s.node_config.sim.termination.stance_leg_may_touch
+    assert rules == {False: False, True: True}
