@@ -10,7 +10,7 @@ float64 distance_to_goal           # m, horizontal distance from the base to the
 # Why the episode ended; TERMINATION_NONE while it runs.
 uint8 TERMINATION_NONE = 0
 uint8 TERMINATION_FALL = 1               # base too low or tilted past the limit
-uint8 TERMINATION_FORBIDDEN_CONTACT = 2  # a body other than the designated stance foot touched the ground
+uint8 TERMINATION_FORBIDDEN_CONTACT = 2  # a body but the stance foot (stance_leg_may_touch: leg) touched ground
 uint8 TERMINATION_OUT_OF_BOUNDS = 3      # the base left the terrain
 uint8 TERMINATION_GOAL_REACHED = 4      # the base came within the goal radius (goal-reaching terrains)
 uint8 TERMINATION_TIME_OUT = 5          # the episode ran its full length
