@@ -118,6 +118,7 @@ class Trace:
     contacts: list[list[bool]] = field(default_factory=list)
     trips: list[str] = field(default_factory=list)
     terminations: list[tuple[float, int]] = field(default_factory=list)
+    termination_reason: str = ""  # the last termination's, as sim_node words it
     distance_to_goal: float = math.nan
     sim_time: float = 0.0
     episode_index: int = -1
@@ -175,6 +176,7 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
             trace.contacts.append([bool(c) for c in contacts])
         if msg.termination and (not trace.terminations or trace.terminations[-1][0] != msg.sim_time):
             trace.terminations.append((msg.sim_time, msg.termination))
+            trace.termination_reason = getattr(msg, "termination_reason", "")
 
     def on_status(msg: ControllerStatus) -> None:
         t = trace.t[-1] if trace.t else 0.0  # statuses are placed at the latest sim time seen
@@ -400,6 +402,7 @@ def main(argv=None) -> int:
         "monopedal_rule": (f"{stance_leg} only after {args.monopedal_grace:g} s"
                            if stage >= 1 and args.monopedal_grace >= 0.0 else "none"),
         "termination": TERMINATION_NAMES.get(trace.terminations[-1][1]) if trace.terminations else "none",
+        "termination_reason": trace.termination_reason,
         "final_distance_to_goal_m": None if math.isnan(trace.distance_to_goal) else round(trace.distance_to_goal, 3),
         "modes_seen": [MODE_NAMES.get(m, str(m)) for m in trace.mode], "safety_trips": trace.trips,
         "interrupted": interrupted.is_set(),

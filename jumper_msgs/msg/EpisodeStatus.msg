@@ -15,6 +15,7 @@ uint8 TERMINATION_OUT_OF_BOUNDS = 3      # the base left the terrain
 uint8 TERMINATION_GOAL_REACHED = 4      # the base came within the goal radius (goal-reaching terrains)
 uint8 TERMINATION_TIME_OUT = 5          # the episode ran its full length
 uint8 termination                       # one of TERMINATION_*
+string termination_reason               # why it ended, e.g. "ground contact of FL_calf"; empty while it runs
 
 uint32 episode_index               # episodes since the node started, counting from 0
 

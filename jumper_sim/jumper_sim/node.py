@@ -483,6 +483,7 @@ class SimNode(Node):
         msg.sim_time = state.sim_time_s
         msg.distance_to_goal = state.distance_to_goal_m
         msg.termination = int(state.termination)
+        msg.termination_reason = state.reason if state.done else ""
         msg.episode_index = self.core.episode_index
         msg.foot_contact = [bool(c) for c in self.core.sim.foot_contact[0]]
         self.status_pub.publish(msg)

@@ -46,8 +46,8 @@ def _one_start(policy, terrain: str, level: int, log_dir, sim_rules: dict) -> li
         stack.wait(lambda: stack.sim_time() >= t0 + STAYS_UP_S or stack.mode() != H.POLICY
                    or any(m.termination in FAILURES for m in stack.episodes.msgs()), 300.0,
                    f"{STAYS_UP_S} s of sim time in POLICY")
-        problems = [f"{FAILURES[m.termination]} at {m.sim_time:.2f} s" for m in stack.episodes.msgs()
-                    if m.termination in FAILURES][:1]
+        problems = [f"{FAILURES[m.termination]} at {m.sim_time:.2f} s ({m.termination_reason})"
+                    for m in stack.episodes.msgs() if m.termination in FAILURES][:1]
         if stack.mode() != H.POLICY:
             problems.append(f"controller left POLICY: {stack.status.last().last_trip_reason}")
         elif stack.status.last().trip_count != 0:

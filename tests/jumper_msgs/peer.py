@@ -89,6 +89,7 @@ def sample_messages():
         sim_time=4.56,
         distance_to_goal=1.375,
         termination=EpisodeStatus.TERMINATION_FORBIDDEN_CONTACT,
+        termination_reason="ground contact of FL_calf",
         episode_index=42,
         foot_contact=[True, False, True, False],
     )

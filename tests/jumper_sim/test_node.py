@@ -328,6 +328,22 @@ def test_no_course_goal_by_default(launcher, probe):
     assert goals == []
 
 
+def test_episode_status_says_why_the_episode_ended(launcher, probe):
+    """termination_reason: sim_node's words for the termination (here the monopedal rule broken at once by a
+    robot standing on four feet), empty while an episode runs."""
+    launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep",
+                                                     "sim.termination.allowed_feet": ["FL"]})
+
+    def ended():
+        return [m for m in probe.take("/episode_status") if m.termination]
+
+    _wait(lambda: ended(), 30.0, "a terminated episode on /episode_status", launcher)
+    last = ended()[-1]
+    assert last.termination == EpisodeStatus.TERMINATION_FORBIDDEN_CONTACT
+    assert last.termination_reason == "ground contact of FR, RR, RL", last.termination_reason
+    assert all(m.termination_reason == "" for m in probe.take("/episode_status") if not m.termination)
+
+
 def test_lockstep_period_waits_for_each_command(launcher, probe):
     period = 0.02
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
