@@ -1,5 +1,6 @@
-# config/train/stage3.yaml of session 9 without the trench ramps (gap.gap_m, gap.pit_depth_m, stones.pit_depth_m):
-# the paper's Table IV levels, 1 m pits everywhere. For `jumper-train eval --config` of the paper rows.
+# config/train/stage3.yaml of session 10 (the paper's contact rule: the stance leg's links may touch) without the
+# trench ramps (gap.gap_m, gap.pit_depth_m, stones.pit_depth_m): the paper's Table IV levels, 1 m pits
+# everywhere. For `jumper-train eval --config` of the paper rows.
 checkpoint_every_s: 300
 dense_rewards:
 - name: out_platform
@@ -119,15 +120,12 @@ env:
       groups:
       - base
       - FR_hip
-      - FL_hip
       - RR_hip
       - RL_hip
       - FR_thigh
-      - FL_thigh
       - RR_thigh
       - RL_thigh
       - FR_calf
-      - FL_calf
       - RR_calf
       - RL_calf
   - name: non_stance_foot_contact
@@ -174,7 +172,7 @@ ppo:
   clip: 0.2
   critic_on_guide_steps: true
   desired_kl: 0.01
-  entropy_coef: 0.01
+  entropy_coef: 0.005
   gamma: 0.99
   guide_imitation_coef: 0.05
   lam: 0.95
