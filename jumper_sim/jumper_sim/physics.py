@@ -369,7 +369,7 @@ class RobotSim:
         up_z = float(rotations.quat_rotate(sim.base_quat_wxyz[0], np.array([0.0, 0.0, 1.0]))[2])
         height = float(pos[2] - self._ground_height(pos[:2]))
         termination, reason = Termination.NONE, ""
-        may_touch = {f"{rules.stance_leg}_{part}" for part in robot.PART_NAMES} if rules.stance_leg_may_touch else set()
+        may_touch = robot.leg_contact_groups(rules.stance_leg) if rules.stance_leg_may_touch else frozenset()
         touching = [g for g, flag in zip(robot.CONTACT_GROUP_NAMES, self._touch_groups) if flag and g not in may_touch]
         feet = [leg for leg, flag in zip(robot.LEG_NAMES, self._touch_feet) if flag and leg not in rules.allowed_feet]
         if self.episode_time_s < rules.allowed_feet_grace_s:

@@ -66,6 +66,11 @@ def leg_index(leg: str) -> int:
     return LEG_NAMES.index(leg)
 
 
+def leg_contact_groups(leg: str) -> frozenset[str]:
+    """The contact groups of one leg's links (hip, thigh, calf): what the paper's rule lets the stance leg touch."""
+    return frozenset(f"{leg}_{part}" for part in PART_NAMES)
+
+
 def model_path() -> pathlib.Path:
     """models/go2/go2.xml in the repository, else share/jumper_sim/models/go2/go2.xml of the installed package."""
     # resolve(): colcon --symlink-install links this file from the install space back into the repository.

@@ -227,7 +227,7 @@ class JumperEnv:
 
     def _stance_leg_may_touch(self) -> bool:
         """The paper's contact rule: no illegal_contact termination lists a link of the stance leg."""
-        links = {f"{self.cfg.stance_leg}_{part}" for part in robot.PART_NAMES}
+        links = robot.leg_contact_groups(self.cfg.stance_leg)
         for t in self.cfg.terminations:
             if t.name == "illegal_contact" and links & set(t.params.get("groups", ("base",))):
                 return False
