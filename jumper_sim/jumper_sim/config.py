@@ -98,9 +98,9 @@ class TerminationConfig:
     forbidden contact (if forbidden_contact): a group of robot.CONTACT_GROUP_NAMES touching the ground, or a foot
     not in allowed_feet once the episode is allowed_feet_grace_s old (the trainer's monopedal rule has a grace: the
     robot starts on four feet); with stance_leg_may_touch the stance leg's hip, thigh and calf are not forbidden (the
-    paper's rule: any contact but the designated leg's ends the episode). out of bounds: the base leaves the terrain's height field, or |x| or |y| from the start
-    pose exceeds bounds_m (0 disables). time out: episode time >= time_out_s (0 disables). stance_leg: the
-    designated stance foot (the foot heightmap is centred on it).
+    paper's rule: any contact but the designated leg's ends the episode). out of bounds: the base leaves the terrain's
+    height field, or |x| or |y| from the start pose exceeds bounds_m (0 disables). time out: episode time >=
+    time_out_s (0 disables). stance_leg: the designated stance foot (the foot heightmap is centred on it).
     """
 
     stance_leg: str = "FL"
