@@ -156,6 +156,15 @@ class DomainRandomizationConfig:
         for key in ("base_com_offset_m", "base_mass_offset_kg", "init_joint_noise_rad"):
             _require(getattr(self, key) >= 0.0, key, f"{getattr(self, key)} must be >= 0")
 
+    def ranges(self) -> Any:
+        """These ranges as jumper_sim.randomize.RandomizationRanges (the base mass offset is symmetric here)."""
+        from jumper_sim.randomize import RandomizationRanges
+
+        return RandomizationRanges(friction=self.friction, link_mass_scale=self.link_mass_scale,
+                                   base_mass_add_kg=(-self.base_mass_offset_kg, self.base_mass_offset_kg),
+                                   armature_scale=self.armature_scale, frictionloss_scale=self.frictionloss_scale,
+                                   base_com_offset_m=self.base_com_offset_m)
+
 
 @dataclasses.dataclass(frozen=True)
 class Sim2RealConfig:

@@ -10,7 +10,7 @@ trainer's batch; no second implementation), plus what a stand-in for the real ro
   contact flags are OR-ed over every physics step since the previous check, so a brief touch is not missed);
 - reset(kind, level, seed, start pose) on the terrains of jumper_sim.terrain ("plane": an infinite MuJoCo plane);
 - optional sim-to-real emulation (SimConfig.sim2real, off by default): sensor noise, action latency, domain
-  randomisation at every reset (jumper_sim.randomize, the trainer's implementation).
+  randomisation at every reset (jumper_sim.randomize, the trainer's implementation too).
 """
 
 from __future__ import annotations
@@ -185,7 +185,7 @@ class RobotSim:
         self._rng = rng
         s2r = self.config.sim2real
         if s2r.enabled and s2r.domain_randomization:
-            randomize_envs(self.sim, np.array([0]), rng, s2r.randomization)
+            randomize_envs(self.sim, np.array([0]), rng, s2r.randomization.ranges())
             qpos = jitter_joints(qpos[None], self.sim, rng, s2r.randomization.init_joint_noise_rad)[0]
         self.sim.set_state(np.array([0]), qpos[None])
         self._reset_qpos = qpos

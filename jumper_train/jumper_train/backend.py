@@ -68,29 +68,13 @@ class MujocoBackend:
         return self._home.copy()
 
     def randomize(self, rng: np.random.Generator, cfg: Any) -> None:
-        """Per-env physical parameters (Playground Handstand's ranges), drawn once per env."""
-        n = self.n_envs
-        m = self.model
-        friction = self._sim.model_field("geom_friction")
-        # MuJoCo takes the friction of the geom with the higher priority: the feet (priority 1). The floor's alone
-        # would change nothing, so the draw goes to the feet and to every terrain geom (box terrains have many).
-        mu = rng.uniform(*cfg.floor_friction, size=n)
-        friction[:, self.index.foot_geoms, 0] = mu[:, None]
-        friction[:, self.index.terrain_geoms, 0] = mu[:, None]
-        mass = self._sim.model_field("body_mass")
-        mass[:] = m.body_mass[None, :] * rng.uniform(*cfg.link_mass_scale, size=(n, m.nbody))
-        base = self.index.base_body
-        mass[:, base] = m.body_mass[base] + rng.uniform(*cfg.torso_mass_add_kg, size=n)
-        armature = self._sim.model_field("dof_armature")
-        joint_dofs = self.index.joint_dof
-        armature[:, joint_dofs] = m.dof_armature[joint_dofs][None] * rng.uniform(*cfg.armature_scale, size=(n, 12))
-        frictionloss = self._sim.model_field("dof_frictionloss")
-        frictionloss[:, joint_dofs] = m.dof_frictionloss[joint_dofs][None] * rng.uniform(
-            *cfg.frictionloss_scale, size=(n, 12))
-        if cfg.base_com_offset_m > 0.0:  # drawn only when asked: the shipped runs' draws stay as they were
-            ipos = self._sim.model_field("body_ipos")
-            ipos[:, base] = m.body_ipos[base] + rng.uniform(-cfg.base_com_offset_m, cfg.base_com_offset_m, size=(n, 3))
-        self._sim.apply_model_fields()
+        """Per-env physical parameters (Playground Handstand's ranges, jumper_sim.randomize), drawn once per env."""
+        from jumper_sim.randomize import RandomizationRanges, randomize_envs
+
+        ranges = RandomizationRanges(friction=cfg.floor_friction, link_mass_scale=cfg.link_mass_scale,
+                                     base_mass_add_kg=cfg.torso_mass_add_kg, armature_scale=cfg.armature_scale,
+                                     frictionloss_scale=cfg.frictionloss_scale, base_com_offset_m=cfg.base_com_offset_m)
+        randomize_envs(self._sim, np.arange(self.n_envs), rng, ranges)
 
 
 BACKENDS: dict[str, Callable[..., Backend]] = {"mujoco": MujocoBackend}

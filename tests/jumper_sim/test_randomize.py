@@ -21,7 +21,7 @@ def test_ranges_targets_and_untouched_envs(model):
     ids = np.array([1, 2, 4])
     rng = np.random.default_rng(0)
     for _ in range(3):  # repeated draws start from the nominal model each time
-        randomize_envs(sim, ids, rng, cfg)
+        randomize_envs(sim, ids, rng, cfg.ranges())
     index = sim.index
     friction = sim.model_field("geom_friction")
     feet = friction[:, index.foot_geoms, 0]
@@ -46,7 +46,7 @@ def test_ranges_targets_and_untouched_envs(model):
 
 def test_randomised_envs_stand_with_their_own_weight(model):
     sim = BatchedSim(model, n_envs=2, n_threads=1, decimation=5)
-    randomize_envs(sim, np.array([1]), np.random.default_rng(3), DomainRandomizationConfig())
+    randomize_envs(sim, np.array([1]), np.random.default_rng(3), DomainRandomizationConfig().ranges())
     sim.set_state(np.arange(2), np.tile(home_qpos(model), (2, 1)))
     for _ in range(50):
         sim.step(np.tile(robot.DEFAULT_JOINT_POS, (2, 1)))
