@@ -134,9 +134,9 @@ class GuidePolicy:
             self.history.reset(env_ids)
 
     def to_guide_actions(self, learner_actions: np.ndarray) -> np.ndarray:
-        """Learner-space actions -> the guide's action space (same joint targets), for its last_action input."""
-        q = np.asarray(self.learner.action_offset) + np.asarray(self.learner.action_scale) * np.clip(
-            learner_actions, -self.learner.action_clip, self.learner.action_clip)
+        """Learner-space actions -> the guide's action space, for its last_action input. Not clipped: the env and
+        the controller both feed a policy its own raw last action, beyond the clip too (the targets are clipped)."""
+        q = np.asarray(self.learner.action_offset) + np.asarray(self.learner.action_scale) * np.asarray(learner_actions)
         return (q - np.asarray(self.contract.action_offset)) / np.asarray(self.contract.action_scale)
 
     def act(self, inputs: ObservationInputs) -> np.ndarray:
@@ -147,10 +147,21 @@ class GuidePolicy:
             # stage-1 command would reach its network amplified ~10x. It is asked to do what it knows: stand up.
             guide_inputs = dataclasses.replace(guide_inputs, velocity_command=np.zeros_like(inputs.velocity_command))
         obs = self.builder.build(guide_inputs, self.history).astype(np.float32)
-        a_g = self._run(obs)
-        q = np.asarray(self.contract.action_offset) + np.asarray(self.contract.action_scale) * np.clip(
-            a_g, -self.contract.action_clip, self.contract.action_clip)
-        return ((q - np.asarray(self.learner.action_offset)) / np.asarray(self.learner.action_scale)).astype(np.float32)
+        a_g = np.asarray(self._run(obs), dtype=np.float64)
+        return self.to_learner_actions(a_g).astype(np.float32)
+
+    def to_learner_actions(self, guide_actions: np.ndarray) -> np.ndarray:
+        """The guide's actions in learner space, commanding the guide's joint targets. Where the guide's clip binds
+        the raw action is kept if the learner's own clip gives the same targets (the same action space: a policy
+        probed alone sees its raw last action, as in training), else the clipped one."""
+        g, lrn = self.contract, self.learner
+        g_off, g_scale = np.asarray(g.action_offset), np.asarray(g.action_scale)
+        l_off, l_scale = np.asarray(lrn.action_offset), np.asarray(lrn.action_scale)
+        raw = (g_off + g_scale * guide_actions - l_off) / l_scale
+        clipped = (g_off + g_scale * np.clip(guide_actions, -g.action_clip, g.action_clip) - l_off) / l_scale
+        same_targets = np.isclose(l_off + l_scale * np.clip(raw, -lrn.action_clip, lrn.action_clip),
+                                  l_off + l_scale * clipped, rtol=0.0, atol=1e-9)
+        return np.where(same_targets, raw, clipped)
 
 
 class JumpStart:

@@ -122,3 +122,25 @@ def test_stage2_guide_with_heightmaps_drives_a_stage3_goal_learner(repo_root, tm
     runner.collect()
     assert (runner.storage.learner_mask.numpy() == 0.0).all()  # every step of the first patches is the guide's
     assert np.isfinite(runner.storage.actions.numpy()).all()
+
+
+def test_guide_actions_beyond_the_clip_stay_raw_where_the_targets_agree(stage0_policy):
+    """A policy driven through GuidePolicy sees its raw last action beyond the clip, as the env and the controller
+    give it (a stage-3 learner probed alone fell at every level-0 trench when fed its clipped last action)."""
+    from jumper_policy.contract import read_from_onnx
+    from jumper_policy.observations import action_to_joint_targets
+    from jumper_train.jumpstart import GuidePolicy
+
+    own = read_from_onnx(stage0_policy)
+    clip = own.action_clip
+    actions = np.array([[0.5, -clip - 1.5, clip + 2.0] + [0.0] * 9])
+    same = GuidePolicy(stage0_policy, own)
+    np.testing.assert_allclose(same.to_learner_actions(actions), actions)
+    np.testing.assert_allclose(same.to_guide_actions(actions), actions)
+    # a learner with twice the action scale: the guide's clipped targets are kept, beyond its clip too
+    wide = dataclasses.replace(own, action_scale=tuple(2.0 * s for s in own.action_scale), action_clip=clip)
+    other = GuidePolicy(stage0_policy, wide)
+    np.testing.assert_allclose(action_to_joint_targets(wide, other.to_learner_actions(actions)),
+                               action_to_joint_targets(own, actions), atol=1e-9)
+    inside = np.linspace(-clip, clip, 12)[None]  # within the guide's clip the two maps invert each other
+    np.testing.assert_allclose(other.to_guide_actions(other.to_learner_actions(inside)), inside)
