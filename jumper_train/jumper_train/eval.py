@@ -245,9 +245,14 @@ def markdown(result: dict[str, Any]) -> str:
 
 
 def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
+    """eval_stage<N>_<terrain>_L<level>.json and .md under out_dir; with a config other than the stage's own, its
+    name is appended (..._L0_stage3_paper_ramps.json), so rows of two configs can share a folder."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     name = f"eval_stage{result['stage']}_{result['terrain']}_L{result['level']}"
+    config = result.get("config")
+    if config and config != f"config/train/stage{result['stage']}.yaml":
+        name += f"_{pathlib.Path(config).stem}"  # another config's level is another terrain: its own file
     json_path = out / f"{name}.json"
     md_path = out / f"{name}.md"
     json_path.write_text(json.dumps(result, indent=1, default=lambda x: None if isinstance(x, float)

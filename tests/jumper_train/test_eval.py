@@ -189,6 +189,10 @@ def test_eval_records_the_config_and_the_tile_it_ran_on(repo_root, tmp_path):
     _, md_path = write_report(custom, tmp_path / "eval")
     text = md_path.read_text()
     assert str(wide.resolve()) in text and "gap_m 0.3" in text
+    # both rows in one folder: the other config's report carries its name
+    default_json, _ = write_report(default, tmp_path / "eval")
+    assert md_path.name == "eval_stage2_T5_gap_L0_stage2_wide_gaps.md"
+    assert default_json.name == "eval_stage2_T5_gap_L0.json" and md_path.exists()
 
 
 def test_endings_count_the_terminations_and_name_an_illegal_contacts_bodies():
