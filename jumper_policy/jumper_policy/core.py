@@ -345,6 +345,10 @@ class ControllerCore:
             if stale:
                 why = f"; last rejected input: {self.last_rejection}" if self.last_rejection else ""
                 problems.append(f"inputs not fresh ({stale.reason}){why}")
+            goal_policy = self.policy is not None and self.policy.contract.command_type == "goal"
+            if goal_policy and self.latest.goal_xy_w is None:
+                # a goal policy only ever ran towards a goal: its episodes ended on reaching it (never "be here")
+                problems.append("a goal-reaching policy needs a goal first (publish a goal_pose)")
             result = self.modes.request(Mode.POLICY, now_s, policy_problems=problems)
             if result.ok and result.message != "already in policy":
                 self._enter_policy()
@@ -415,7 +419,7 @@ class ControllerCore:
         if lt.goal_xy_w is not None and lt.base_pos_w is not None:
             goal = goal_in_yaw_frame(lt.goal_xy_w, lt.base_pos_w[:2], lt.base_quat_odom)
         elif lt.base_pos_w is not None:
-            goal = np.zeros(3)  # no goal given yet: "you are there", so a goal policy holds still
+            goal = np.zeros(3)  # no goal yet (POLICY is refused without one): a defined input for diagnostics
         def row(a):  # (n,) -> (1, n) view: the controller is the N = 1 case of the trainer's batch
             return None if a is None else a[None]
 

@@ -1,10 +1,12 @@
 """The shipped policy (models/policies/stageN/policy.onnx, highest stage) keeps the robot up in POLICY mode.
 
 On the course `make demo` shows that stage on (scripts/demo.py DEFAULT_COURSE), real-time sim as the demo runs it
-(commands ~3 ms after their sensors), controller on sim time with autostart: once in POLICY, for STAYS_UP_S of sim time, the sim reports no fall, forbidden contact or
+(commands ~3 ms after their sensors), controller on sim time with autostart: once in POLICY, for STAYS_UP_S of sim
+time (a goal policy: until it reaches the goal, if sooner), the sim reports no fall, forbidden contact or
 out-of-bounds and the controller no safety trip. From stage 1 on under the demo's monopedal rule: any foot but the
-stance foot is a forbidden contact once the controller's STAND and the trainer's grace are over. Skipped while no policy is shipped. JUMPER_CANDIDATE_POLICY=path
-checks that file instead (a candidate before it is copied to models/policies/).
+stance foot is a forbidden contact once the controller's STAND and the trainer's grace are over. Skipped while no
+policy is shipped. JUMPER_CANDIDATE_POLICY=path checks that file instead (a candidate before it is copied to
+models/policies/).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import harness as H
 STAYS_UP_S = 10.0
 START_ATTEMPTS = 5
 FAILURES = {1: "fall", 2: "forbidden contact", 3: "out of bounds"}  # EpisodeStatus.TERMINATION_*
+GOAL_REACHED = 4  # a goal policy's start ends there: its training episodes did (goal reached before any failure)
 
 
 @pytest.fixture(scope="module")
@@ -43,11 +46,15 @@ def _one_start(policy, terrain: str, level: int, log_dir, sim_rules: dict) -> li
                                 dict(autostart=True, use_sim_time=True))
         stack.wait_mode(H.POLICY, 120.0)
         t0 = stack.sim_time()
+        ends = FAILURES.keys() | {GOAL_REACHED}
         stack.wait(lambda: stack.sim_time() >= t0 + STAYS_UP_S or stack.mode() != H.POLICY
-                   or any(m.termination in FAILURES for m in stack.episodes.msgs()), 300.0,
+                   or any(m.termination in ends for m in stack.episodes.msgs()), 300.0,
                    f"{STAYS_UP_S} s of sim time in POLICY")
+        ended = [m for m in stack.episodes.msgs() if m.termination in ends][:1]
         problems = [f"{FAILURES[m.termination]} at {m.sim_time:.2f} s ({m.termination_reason})"
-                    for m in stack.episodes.msgs() if m.termination in FAILURES][:1]
+                    for m in ended if m.termination in FAILURES]
+        if ended and ended[0].termination == GOAL_REACHED:
+            return problems  # the episode is over; a goal policy never trained beyond its goal
         if stack.mode() != H.POLICY:
             problems.append(f"controller left POLICY: {stack.status.last().last_trip_reason}")
         elif stack.status.last().trip_count != 0:

@@ -70,3 +70,34 @@ def test_stage3_observation_is_identical(stepped_env, tmp_path, linear_policy_wr
     assert controller_obs.shape == (1, contract.obs_dim)
     np.testing.assert_allclose(controller_obs[0], trainer_obs[i], rtol=0, atol=2e-6)
     assert np.abs(trainer_obs[i] - trainer_obs[0]).max() > 1e-3  # the envs differ: the comparison is not vacuous
+
+
+def test_a_goal_policy_waits_for_its_goal(stepped_env, tmp_path, linear_policy_writer):
+    """Stage 3's episodes all ran towards a goal and ended on reaching it: POLICY is refused until one arrives."""
+    env = stepped_env
+    contract = env.contract
+    path = tmp_path / "stage3.onnx"
+    linear_policy_writer(path, contract)
+    config = ControllerConfig()
+    core = ControllerCore(config, path)
+    b, i = env.backend, 0
+    w, x, y, z = b.base_quat_wxyz[i]
+    inputs = env.observation_inputs()
+
+    def feed(now):
+        assert core.on_joint_state(list(contract.joint_names), b.joint_pos[i], b.joint_vel[i], now) is None
+        assert core.on_imu((x, y, z, w), b.base_ang_vel_b[i], now) is None
+        assert core.on_odom(b.base_pos_w[i], (x, y, z, w), b.base_lin_vel_b[i], now) is None
+        for region, grid, values in (("height_body", contract.height_grid_body, inputs.height_body[i]),
+                                     ("height_foot", contract.height_grid_foot, inputs.height_foot[i])):
+            assert core.on_heightmap(region, grid.rows, grid.cols, grid.resolution_m,
+                                     (grid.offset_x_m, grid.offset_y_m), values.tolist(), now) is None
+
+    feed(1.0)
+    assert core.request_mode("stand", 1.0).ok
+    now = 1.0 + config.stand_duration_s + 0.01
+    feed(now)
+    refused = core.request_mode("policy", now)
+    assert not refused.ok and "needs a goal first" in refused.message
+    assert core.on_goal(*env.goal_w[i]) is None
+    assert core.request_mode("policy", now).ok
