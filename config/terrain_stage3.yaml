@@ -9,12 +9,15 @@ terrain:
   tile_size_y_m: 4.0
   collision: boxes
   # trenches at the easy levels (session 9; stage3.yaml says why): gaps 5 x 5 and 10 x 10 cm, then 10 cm wide and
-  # 30 / 50 / 75 / 100 cm deep at levels 2-5 (level 5 = the paper's level 0); stones over a floor 5-75 cm down at
-  # levels 0-4 and the 1 m pit from 5
+  # 30 / 50 / 75 / 100 cm deep at levels 2-5; the paper's level-0 stones over a floor 5-75 cm down at levels 0-4.
+  # Levels 5-9 are the paper's levels 0-4 (session 11): gaps 10-30 cm, stones 50-30 cm 5-13 cm apart, 1 m pits
   gap:
     start_platform_m: 4.0
-    gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.60]]
+    gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.30]]
     pit_depth_m: &trench_depth [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75], [5, 1.0], [9, 1.0]]
   stones:
     start_platform_m: 4.0
     pit_depth_m: *trench_depth   # the same depth ramp
+    stone_size_m: [[0, 0.50], [5, 0.50], [9, 0.30]]
+    stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]]
+    entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]

@@ -48,12 +48,21 @@ env:
   # pit and never crossed one. The stage-2 guide 14750 alone in this env (32 episodes per row, 0.5 m/s towards the
   # goal): goal reached at gap levels 1 / 2 / 3 in 91 / 97 / 41 %, stones levels 0 / 1 / 2 in 16 / 6 / 0 %; with the
   # paper's 1 m pits under the level-0 stones 0 % (it fell 0.5 m before the stones, the pit in view)
+  # Session 11 (from iteration 7800): levels 5-9 are the paper's levels 0-4 at both kinds, its own step per level
+  # (Table IV: gap 10 -> 35 cm over levels 0-5, so 10 / 15 / 20 / 25 / 30 cm; stones 50 / 45 / 40 / 35 / 30 cm,
+  # 5 / 7 / 9 / 11 / 13 cm apart, entry gap as the gap), and the stones of levels 0-4 are the paper's level 0 over
+  # the shallower floors, as the trenches are its 10 cm gap. Before, levels 6-9 were 22.5-60 cm (12.5 cm per
+  # level): at 7750 the learner crossed 94 % of level 5 and none of level 6 (32 of 32 fell at the first gap), and
+  # the stones' sizes changed with the floor depth, so the paper's level-0 stones over the pit were never trained.
   terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true,
             params: {tile_size_x_m: 10.0, tile_size_y_m: 4.0, collision: boxes,
-                     gap: {start_platform_m: 4.0, gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.60]],
+                     gap: {start_platform_m: 4.0, gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.30]],
                            pit_depth_m: &trench_depth [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75],
                                                        [5, 1.0], [9, 1.0]]},
-                     stones: {start_platform_m: 4.0, pit_depth_m: *trench_depth}}}   # the same depth ramp
+                     stones: {start_platform_m: 4.0, pit_depth_m: *trench_depth,   # the same depth ramp
+                              stone_size_m: [[0, 0.50], [5, 0.50], [9, 0.30]],
+                              stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]],
+                              entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
   commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5]}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
