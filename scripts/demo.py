@@ -33,8 +33,9 @@ MODE_NAMES = {0: "PASSIVE", 1: "STAND", 2: "POLICY", 3: "DAMPING"}
 TERMINATION_NAMES = {0: "none", 1: "fall", 2: "forbidden contact", 3: "out of bounds", 4: "goal reached",
                      5: "time out"}
 # Where a policy of each stage is shown by default: its own skill's terrain (stage 2: the ridge at level 3, the
-# terrain it does best on; eval at iteration 11122 98 % there, rough ground level 3 17 %).
-DEFAULT_COURSE = {0: ("plane", 0), 1: ("T1_balancing", 0), 2: ("T4_slope", 3), 3: ("T5_gap", 2)}
+# terrain it does best on; eval at iteration 11122 98 % there, rough ground level 3 17 %; stage 3: the paper's
+# level-0 gaps, 10 cm over a 1 m pit, its course's level 5).
+DEFAULT_COURSE = {0: ("plane", 0), 1: ("T1_balancing", 0), 2: ("T4_slope", 3), 3: ("T5_gap", 5)}
 
 
 def find_policy(explicit: str | None) -> Path:
