@@ -53,7 +53,8 @@ env:
   # 5 / 7 / 9 / 11 / 13 cm apart, entry gap as the gap), and the stones of levels 0-4 are the paper's level 0 over
   # the shallower floors, as the trenches are its 10 cm gap. Before, levels 6-9 were 22.5-60 cm (12.5 cm per
   # level): at 7750 the learner crossed 94 % of level 5 and none of level 6 (32 of 32 fell at the first gap), and
-  # the stones' sizes changed with the floor depth, so the paper's level-0 stones over the pit were never trained.
+  # the stone spacing (stone and entry gaps) grew with the floor depth, so the paper's level-0 spacing over the pit
+  # was never trained. The stone size is its own curriculum axis here (stones_2d): 50 cm at size levels 0-5 now.
   terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true,
             params: {tile_size_x_m: 10.0, tile_size_y_m: 4.0, collision: boxes,
                      gap: {start_platform_m: 4.0, gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.30]],

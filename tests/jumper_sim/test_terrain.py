@@ -500,8 +500,16 @@ def test_course_files_by_stage(repo_root):
     stage3 = T.load_terrain_config(T.course_config_path(3))
     assert T.course_config_path(3).parent == T.config_path().parent
     assert stage3.gap.start_platform_m == stage3.stones.start_platform_m == 4.0 and stage3.tile_size_x_m == 10.0
-    # trenches at the easy levels; level 5 is the paper's level-0 gap (10 cm over a 1 m pit), 60 cm at level 9
-    assert T.level_value(stage3.gap.gap_m, 5) == pytest.approx(0.10)
-    assert T.level_value(stage3.gap.pit_depth_m, 5) == T.level_value(stage3.stones.pit_depth_m, 5) == 1.0
-    assert T.level_value(stage3.gap.gap_m, 9) == T.level_value(T.TerrainConfig().gap.gap_m, 9)
-    assert stage3.stones.stone_size_m == T.TerrainConfig().stones.stone_size_m  # the rest is terrain.yaml's
+    # trenches and shallow floors at levels 0-4 under the paper's level-0 gap and stones; levels 5-9 are the paper's
+    # levels 0-4 (terrain.yaml's Table IV ramps) over the 1 m pit
+    paper = T.TerrainConfig()
+    for k in range(5):
+        for ours, theirs in ((stage3.gap.gap_m, paper.gap.gap_m),
+                             (stage3.stones.stone_size_m, paper.stones.stone_size_m),
+                             (stage3.stones.stone_gap_m, paper.stones.stone_gap_m),
+                             (stage3.stones.entry_gap_m, paper.stones.entry_gap_m)):
+            assert T.level_value(ours, 5 + k) == pytest.approx(T.level_value(theirs, k))
+            assert T.level_value(ours, k) == pytest.approx(T.level_value(theirs, 0)) or ours is stage3.gap.gap_m
+        assert T.level_value(stage3.gap.pit_depth_m, 5 + k) == T.level_value(stage3.stones.pit_depth_m, 5 + k) == 1.0
+    assert T.level_value(stage3.gap.gap_m, 0) == pytest.approx(0.05)  # the 5 x 5 cm trench
+    assert T.level_value(stage3.gap.pit_depth_m, 0) == pytest.approx(0.05)

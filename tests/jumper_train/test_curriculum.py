@@ -74,19 +74,18 @@ def test_stepping_stones_2d_tiles(repo_root, small_config):
     from jumper_train.env import JumperEnv
 
     cfg = small_config(repo_root, 3, n_envs=4)
-    env_cfg = dataclasses.replace(cfg.env, curriculum=dataclasses.replace(cfg.env.curriculum, n_levels=6),
-                                  randomization=dataclasses.replace(cfg.env.randomization, enabled=False))
+    env_cfg = dataclasses.replace(cfg.env, randomization=dataclasses.replace(cfg.env.randomization, enabled=False))
     env = JumperEnv(env_cfg, 3, seed=0)
     pg = env.playground
-    assert pg.kinds[0] == "T5_gap" and pg.kinds[1:] == tuple(f"T6_stones/size{a}" for a in range(6))
-    env.curriculum.levels[:] = [[2, 0], [3, 5], [4, 0], [1, 2]]  # envs 0, 2: T5; envs 1, 3: T6
+    assert pg.kinds[0] == "T5_gap" and pg.kinds[1:] == tuple(f"T6_stones/size{a}" for a in range(10))
+    env.curriculum.levels[:] = [[2, 0], [3, 9], [4, 0], [1, 2]]  # envs 0, 2: T5; envs 1, 3: T6
     env.reset()
     xy = env.origin_w[:, :2]
     assert np.allclose(xy[0], pg.origins_xy_m[2, 0]) and np.allclose(xy[2], pg.origins_xy_m[4, 0])
-    assert np.allclose(xy[1], pg.origins_xy_m[3, 1 + 5]) and np.allclose(xy[3], pg.origins_xy_m[1, 1 + 2])
-    size = pg.tiles[3][1 + 5].features["stone_size_m"]
+    assert np.allclose(xy[1], pg.origins_xy_m[3, 1 + 9]) and np.allclose(xy[3], pg.origins_xy_m[1, 1 + 2])
+    size = pg.tiles[3][1 + 9].features["stone_size_m"]
     assert size < pg.tiles[3][1].features["stone_size_m"]  # the size column really holds smaller stones
-    assert pg.tiles[3][1 + 5].features["entry_gap_m"] == pg.tiles[3][1].features["entry_gap_m"]
+    assert pg.tiles[3][1 + 9].features["entry_gap_m"] == pg.tiles[3][1].features["entry_gap_m"]
 
 
 def test_stepping_stones_2d_border_wraps_the_stacked_columns():

@@ -315,7 +315,7 @@ def test_the_table_of_a_goal_policy_counts_the_goal_reached(request):
     from jumper_train.sim2sim import LatencyRow, table
 
     root = request.config.rootpath
-    goal = Sim2Sim(root / "models/policies/stage3/policy_in_training.onnx",
+    goal = Sim2Sim(root / "models/policies/stage3/policy.onnx",
                    Sim2SimConfig(episode_s=3.0, terrain="T5_gap", level=0))
     assert goal.contract.command_type == "goal"
     text = table(goal, [LatencyRow(0.0, 1, 100.0, 100.0, None, {})], 0)
@@ -329,7 +329,7 @@ def test_sim2sim_judges_by_the_contact_rule_in_the_contract(request, tmp_path):
 
     from jumper_policy.contract import read_from_onnx, write_to_onnx
 
-    source = request.config.rootpath / "models/policies/stage3/policy_in_training.onnx"
+    source = request.config.rootpath / "models/policies/stage3/policy.onnx"
     rules = {}
     for may_touch in (False, True):
         path = tmp_path / f"stance_leg_may_touch_{may_touch}.onnx"
