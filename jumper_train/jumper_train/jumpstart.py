@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from jumper_policy.contract import PolicyContract, contract_from_dict, read_from_onnx
-from jumper_policy.observations import ObservationBuilder, ObservationInputs
+from jumper_policy.observations import ActionMap, ObservationBuilder, ObservationInputs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,6 +112,7 @@ class GuidePolicy:
         self.path = path
         self._check_compatible(learner)
         self.learner = learner
+        self._guide_targets, self._learner_targets = ActionMap(self.contract), ActionMap(learner)
         self.builder = ObservationBuilder.from_contract(self.contract)
         self.history = None
 
@@ -136,8 +137,8 @@ class GuidePolicy:
     def to_guide_actions(self, learner_actions: np.ndarray) -> np.ndarray:
         """Learner-space actions -> the guide's action space, for its last_action input. Not clipped: the env and
         the controller both feed a policy its own raw last action, beyond the clip too (the targets are clipped)."""
-        q = np.asarray(self.learner.action_offset) + np.asarray(self.learner.action_scale) * np.asarray(learner_actions)
-        return (q - np.asarray(self.contract.action_offset)) / np.asarray(self.contract.action_scale)
+        lrn, g = self._learner_targets, self._guide_targets
+        return (lrn.offset + lrn.scale * np.asarray(learner_actions) - g.offset) / g.scale
 
     def act(self, inputs: ObservationInputs) -> np.ndarray:
         """Guide actions for all N envs of `inputs` (last_action in learner space), in learner space."""
@@ -154,13 +155,11 @@ class GuidePolicy:
         """The guide's actions in learner space, commanding the guide's joint targets. Where the guide's clip binds
         the raw action is kept if the learner's own clip gives the same targets (the same action space: a policy
         probed alone sees its raw last action, as in training), else the clipped one."""
-        g, lrn = self.contract, self.learner
-        g_off, g_scale = np.asarray(g.action_offset), np.asarray(g.action_scale)
-        l_off, l_scale = np.asarray(lrn.action_offset), np.asarray(lrn.action_scale)
-        raw = (g_off + g_scale * guide_actions - l_off) / l_scale
-        clipped = (g_off + g_scale * np.clip(guide_actions, -g.action_clip, g.action_clip) - l_off) / l_scale
-        same_targets = np.isclose(l_off + l_scale * np.clip(raw, -lrn.action_clip, lrn.action_clip),
-                                  l_off + l_scale * clipped, rtol=0.0, atol=1e-9)
+        g, lrn = self._guide_targets, self._learner_targets
+        targets = g(guide_actions)  # the guide's clip applied
+        raw = (g.offset + g.scale * guide_actions - lrn.offset) / lrn.scale
+        clipped = (targets - lrn.offset) / lrn.scale
+        same_targets = np.isclose(lrn(raw), targets, rtol=0.0, atol=1e-9)
         return np.where(same_targets, raw, clipped)
 
 
