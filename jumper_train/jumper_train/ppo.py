@@ -44,7 +44,9 @@ class PPOConfig:
     guide_imitation_coef: float = 0.0  # behaviour cloning on guide steps (module docstring); 0 = the paper's JumpER
     # Run the update's matrix products in bfloat16 (CPU autocast; AMX/AVX512-BF16 make it ~1.7x faster here).
     # Off by default: it keeps rsl_rl's fp32 numerics. On, the new-policy means carry ~0.4 % relative error, i.e.
-    # importance ratios of 1 +- ~0.01 at the first epoch, well inside the 0.2 clip.
+    # importance ratios of 1 +- ~0.01 at the first epoch, well inside the 0.2 clip. Only on a CPU with native
+    # bfloat16 products (native_bf16_cpu): elsewhere it is emulated, and the update ran 8x slower (an AMD EPYC
+    # with AVX2 only, session 12: 16 s instead of ~2 s per iteration), so there the update stays in fp32.
     bf16_autocast: bool = False
 
     def __post_init__(self):
@@ -56,6 +58,21 @@ class PPOConfig:
             raise ValueError("ppo.gamma must be in (0, 1] and ppo.lam in [0, 1]")
         if self.guide_imitation_coef < 0.0:
             raise ValueError(f"ppo.guide_imitation_coef must be >= 0, got {self.guide_imitation_coef}")
+
+
+def native_bf16_cpu(cpuinfo: str | None = None) -> bool:
+    """Whether this CPU multiplies bfloat16 natively (x86 AMX-BF16 or AVX512-BF16 in /proc/cpuinfo's flags)."""
+    if cpuinfo is None:
+        try:
+            with open("/proc/cpuinfo", encoding="ascii", errors="replace") as f:
+                cpuinfo = f.read()
+        except OSError:  # not Linux: no way to tell, keep fp32
+            return False
+    for line in cpuinfo.splitlines():
+        if line.startswith("flags"):
+            flags = set(line.partition(":")[2].split())
+            return bool(flags & {"amx_bf16", "avx512_bf16"})
+    return False
 
 
 def masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -72,6 +89,10 @@ class PPO:
     def __init__(self, policy: ActorCritic, cfg: PPOConfig):
         self.policy = policy
         self.cfg = cfg
+        self.bf16 = cfg.bf16_autocast and native_bf16_cpu()
+        if cfg.bf16_autocast and not self.bf16:
+            print("ppo: bf16_autocast asked for, but this CPU has no native bfloat16 (amx_bf16 / avx512_bf16): "
+                  "the update runs in fp32")
         self.learning_rate = cfg.learning_rate
         # fused Adam: one kernel for all parameters, ~10 % off a CPU update (bench/bench_train.py)
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=cfg.learning_rate, fused=True)
@@ -97,7 +118,7 @@ class PPO:
             sums["loss/guide_imitation"] = 0.0
         n_updates = 0
         for mb in storage.minibatches(cfg.n_minibatches, cfg.n_epochs, generator):
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16_autocast):
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16):
                 mean = self.policy.action_mean(mb.obs)
                 values = self.policy.value(mb.critic_obs)
             mean, values = mean.float(), values.float()  # distribution, ratios and losses in fp32

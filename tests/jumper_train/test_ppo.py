@@ -123,9 +123,21 @@ def test_bf16_update_stays_close_to_fp32():
     a = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(schedule="fixed"))
     torch.manual_seed(3)
     b = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(schedule="fixed", bf16_autocast=True))
+    b.bf16 = True  # the numerics under test, whatever this CPU (without native bf16 the config keeps fp32)
     la = a.update(make_storage(0), torch.Generator().manual_seed(1))
     lb = b.update(make_storage(0), torch.Generator().manual_seed(1))
     assert abs(la["loss/surrogate"] - lb["loss/surrogate"]) < 0.05
     obs = torch.randn(16, OBS)
     with torch.no_grad():
         assert torch.allclose(a.policy.action_mean(obs), b.policy.action_mean(obs), atol=0.05)
+
+
+def test_bf16_autocast_is_used_only_where_the_cpu_multiplies_bf16_natively():
+    from jumper_train.ppo import native_bf16_cpu
+
+    amd = "processor\t: 0\nflags\t\t: fpu sse sse2 avx avx2 fma\n"
+    sapphire = "processor\t: 0\nflags\t\t: fpu avx2 avx512f avx512_bf16 amx_bf16 amx_tile\n"
+    assert not native_bf16_cpu(amd) and native_bf16_cpu(sapphire) and not native_bf16_cpu("")
+    p = PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig(bf16_autocast=True))
+    assert p.bf16 == native_bf16_cpu()
+    assert not PPO(ActorCritic(OBS, OBS, ACT, NET), PPOConfig()).bf16
