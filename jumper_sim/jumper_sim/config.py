@@ -99,8 +99,10 @@ class TerminationConfig:
     not in allowed_feet once the episode is allowed_feet_grace_s old (the trainer's monopedal rule has a grace: the
     robot starts on four feet); with stance_leg_may_touch the stance leg's hip, thigh and calf are not forbidden (the
     paper's rule: any contact but the designated leg's ends the episode). out of bounds: the base leaves the terrain's
-    height field, or |x| or |y| from the start pose exceeds bounds_m (0 disables). time out: episode time >=
-    time_out_s (0 disables). stance_leg: the designated stance foot (the foot heightmap is centred on it).
+    height field, or |x| or |y| from the start pose exceeds bounds_m (0 disables). goal reached: the base inside
+    the terrain's goal region, and for goal_hold_s without leaving it (0: on entering, the paper's rule; the stage-3
+    trainer asks for a stop at the goal, its config says how long). time out: episode time >= time_out_s (0
+    disables). stance_leg: the designated stance foot (the foot heightmap is centred on it).
     """
 
     stance_leg: str = "FL"
@@ -113,11 +115,13 @@ class TerminationConfig:
     bounds_m: float = 0.0
     time_out_s: float = 0.0
     max_drop_below_start_m: float = 0.3
+    goal_hold_s: float = 0.0
 
     def __post_init__(self) -> None:
         _require(self.max_drop_below_start_m >= 0.0, "max_drop_below_start_m",
                  f"{self.max_drop_below_start_m} must be >= 0 (0 disables)")
         _require(self.time_out_s >= 0.0, "time_out_s", f"{self.time_out_s} must be >= 0 (0 disables)")
+        _require(self.goal_hold_s >= 0.0, "goal_hold_s", f"{self.goal_hold_s} must be >= 0 (0: on entering)")
         _require(self.allowed_feet_grace_s >= 0.0, "allowed_feet_grace_s", f"{self.allowed_feet_grace_s} must be >= 0")
         _choice(self.stance_leg, "stance_leg", robot.LEG_NAMES)
         for leg in self.allowed_feet:

@@ -205,6 +205,7 @@ class RobotSim:
         self._touch_groups = self.sim.forbidden_contact[0].copy()
         self._touch_feet = self.sim.foot_contact[0].copy()
         self._status = EpisodeState(Termination.NONE, "", 0.0, self._distance_to_goal())
+        self._in_goal_since_s: float | None = None  # episode time the base last entered the goal region
         self.episode_index += 1
         return (f"episode {self.episode_index}: {self.kind} level {self.level} seed {self.seed}, base at "
                 f"({qpos[0]:.2f}, {qpos[1]:.2f}, {qpos[2]:.3f})")
@@ -383,14 +384,24 @@ class RobotSim:
             termination, reason = Termination.FORBIDDEN_CONTACT, f"ground contact of {', '.join(touching + feet)}"
         elif self._out_of_bounds(pos[:2]):
             termination, reason = Termination.OUT_OF_BOUNDS, f"base at ({pos[0]:.2f}, {pos[1]:.2f})"
-        elif self._terrain is not None and bool(self._terrain.goal.contains(pos[:2])):
-            termination, reason = Termination.GOAL_REACHED, f"base at ({pos[0]:.2f}, {pos[1]:.2f})"
+        elif self._goal_held(pos[:2]):
+            held = f", held {rules.goal_hold_s:g} s" if rules.goal_hold_s > 0.0 else ""
+            termination, reason = Termination.GOAL_REACHED, f"base at ({pos[0]:.2f}, {pos[1]:.2f}){held}"
         elif rules.time_out_s > 0.0 and self.episode_time_s >= rules.time_out_s:
             termination, reason = Termination.TIME_OUT, f"{self.episode_time_s:.2f} s"
         self._touch_groups = sim.forbidden_contact[0].copy()
         self._touch_feet = sim.foot_contact[0].copy()
         self._status = EpisodeState(termination, reason, self.episode_time_s, self._distance_to_goal())
         return self._status
+
+    def _goal_held(self, xy: np.ndarray) -> bool:
+        """The base is in the goal region, and has been since goal_hold_s ago (as sampled by status())."""
+        if self._terrain is None or not bool(self._terrain.goal.contains(xy)):
+            self._in_goal_since_s = None
+            return False
+        if self._in_goal_since_s is None:
+            self._in_goal_since_s = self.episode_time_s
+        return self.episode_time_s - self._in_goal_since_s >= self.config.termination.goal_hold_s - 1e-9
 
     def _out_of_bounds(self, xy: np.ndarray) -> bool:
         bounds = self.config.termination.bounds_m

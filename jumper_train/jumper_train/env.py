@@ -191,6 +191,7 @@ class JumperEnv:
         self.goal_w = np.zeros((self.n, 2))
         self.goal_half = np.zeros((self.n, 2))
         self.goal_start_dist = np.ones(self.n)
+        self.goal_steps = np.zeros(self.n, dtype=np.int64)  # consecutive steps with the base in the goal region
         self.episode_sums = {name: np.zeros(self.n) for name in self.rewards.names}
         self.episode_return = np.zeros(self.n)
         self.metric_sums = {k: np.zeros(self.n) for k in ("rear_air", "front_air", "base_contact", "mono_contact",
@@ -325,6 +326,7 @@ class JumperEnv:
         self.goal_w[ids] = goal_xy
         self.goal_half[ids] = goal_half
         self.goal_start_dist[ids] = np.maximum(np.linalg.norm(goal_xy - xy, axis=1), 1e-6)
+        self.goal_steps[ids] = 0
         self.command_heading[ids] = yaw
         self._resample_commands(ids)
         for v in self.episode_sums.values():
@@ -453,7 +455,8 @@ class JumperEnv:
             forbidden_contact=b.forbidden_contact, foot_force_w=b.foot_force_w, stance_foot=self.stance_foot,
             command=self.command, command_heading=self.command_heading, goal_w=self.goal_w,
             goal_half_extents=self.goal_half,
-            goal_speed=np.full(self.n, self.cfg.commands.goal_speed_mps), origin_w=self.origin_w,
+            goal_speed=np.full(self.n, self.cfg.commands.goal_speed_mps), goal_steps=self.goal_steps,
+            origin_w=self.origin_w,
             terminated=np.zeros(self.n, dtype=bool), succeeded=np.zeros(self.n, dtype=bool),
             edge_height_m=self._edge_heights(b.foot_pos_w), terrain_margin_m=self.terrain_margin(b.base_pos_w[:, :2]))
 
@@ -482,6 +485,9 @@ class JumperEnv:
         self.backend.step(action_to_joint_targets(self.contract, actions),
                           self.latency_substeps if self.latency_range_substeps[1] > 0 else None)
         self.episode_step += 1
+        in_goal = (np.all(np.abs(self.backend.base_pos_w[:, :2] - self.goal_w) <= self.goal_half, axis=1)
+                   & np.all(self.goal_half > 0.0, axis=1))  # flat stages have no goal (zero extents)
+        self.goal_steps[:] = np.where(in_goal, self.goal_steps + 1, 0)
 
         state = self._state()
         failed, succeeded, cut, term_hits = self.terminations.compute(state)
@@ -598,7 +604,8 @@ class JumperEnv:
     # ------------------------------------------------------------------------------------------ checkpoints
     _BUFFERS = ("episode_step", "initial_episode_step", "action", "last_action", "last_last_action",
                 "prev_joint_vel", "command", "command_timer", "origin_w", "goal_w", "goal_half", "goal_start_dist",
-                "episode_return", "kind_ids", "latency_substeps", "command_heading", "command_standing")
+                "episode_return", "kind_ids", "latency_substeps", "command_heading", "command_standing",
+                "goal_steps")
 
     def state_dict(self) -> dict[str, Any]:
         """Everything --resume needs to continue exactly: physics state, episode buffers, curriculum, RNG."""

@@ -57,6 +57,8 @@ class EnvState:
     goal_w: np.ndarray              # (N, 2) world xy of the goal centre
     goal_half_extents: np.ndarray   # (N, 2) half size of the goal region (a strip across the tile's far end)
     goal_speed: np.ndarray          # (N,) desired speed towards the goal, m/s
+    # (N,) consecutive steps, up to and including this one, with the base inside the goal region (0 outside)
+    goal_steps: np.ndarray
     origin_w: np.ndarray            # (N, 3) tile origin (where the episode started)
     terminated: np.ndarray          # (N,) bool: failure termination this step
     succeeded: np.ndarray           # (N,) bool: success termination this step (goal / terrain bound reached)
@@ -274,20 +276,26 @@ def goal_proximity_exp(s: EnvState):
 
 
 @reward("goal_velocity")
-def goal_velocity(s: EnvState):
-    """Extreme-parkour goal reward: min(<v_xy, unit vector to goal>, v_cmd) / v_cmd."""
+def goal_velocity(s: EnvState, full_in_goal: bool = False):
+    """Extreme-parkour goal reward: min(<v_xy, unit vector to goal>, v_cmd) / v_cmd.
+
+    full_in_goal: 1 inside the goal region, where there is nothing left to approach (a policy that must hold at
+    its goal is not paid to keep running at the goal's centre)."""
     d = s.goal_w - s.base_pos_w[:, :2]
     u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-6)
     along = np.sum(s.base_lin_vel_w[:, :2] * u, axis=1)
-    return np.minimum(along, s.goal_speed) / np.maximum(s.goal_speed, 1e-6)
+    r = np.minimum(along, s.goal_speed) / np.maximum(s.goal_speed, 1e-6)
+    return np.where(s.goal_steps > 0, 1.0, r) if full_in_goal else r
 
 
 @reward("goal_heading_exp")
-def goal_heading_exp(s: EnvState):
-    """exp(-|yaw error|) between the heading and the direction to the goal."""
+def goal_heading_exp(s: EnvState, full_in_goal: bool = False):
+    """exp(-|yaw error|) between the heading and the direction to the goal; full_in_goal: 1 inside the goal
+    region (past its centre the direction to the goal turns round)."""
     d = s.goal_w - s.base_pos_w[:, :2]
     err = np.angle(np.exp(1j * (np.arctan2(d[:, 1], d[:, 0]) - s.heading_yaw)))
-    return np.exp(-np.abs(err))
+    r = np.exp(-np.abs(err))
+    return np.where(s.goal_steps > 0, 1.0, r) if full_in_goal else r
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -458,7 +466,9 @@ def out_of_terrain(s: EnvState, margin_m: float = 0.3):
 
 
 @termination("goal_reached", kind="success")
-def goal_reached(s: EnvState):
-    """The base is inside the goal region at the terrain bound (paper: "reach terrain bound")."""
-    d = np.abs(s.base_pos_w[:, :2] - s.goal_w)
-    return np.all(d <= s.goal_half_extents, axis=1)
+def goal_reached(s: EnvState, hold_s: float = 0.0):
+    """The base is inside the goal region at the terrain bound (paper: "reach terrain bound"), and has stayed inside
+    for hold_s: 0 ends the episode on entering, as the paper; > 0 asks the policy to stop and stay there, which
+    is what a robot must do at its goal (session 12: the paper's rule taught a dive into the goal region, and the
+    robot fell 0.5 s after it in 8 of 8 sim2sim starts)."""
+    return s.goal_steps >= max(1, int(np.ceil(hold_s / s.dt - 1e-9)))

@@ -150,6 +150,30 @@ def test_goal_region_of_the_terrain_ends_the_episode():
     assert status.termination == Termination.GOAL_REACHED and status.distance_to_goal_m < 0.01
 
 
+def test_with_a_goal_hold_the_goal_counts_once_the_robot_has_stayed():
+    sim = RobotSim(SimConfig(termination=TerminationConfig(goal_hold_s=0.1)), kind="T1_balancing", level=0, seed=0)
+    goal = sim.terrain.goal
+    sim.reset(start_pose=StartPose(*goal.centre_xy_m))
+    hold_steps = round(0.1 / sim.timestep_s)
+    sim.step()
+    assert sim.status().termination == Termination.NONE  # entered (as status() saw it), not yet held
+    sim.step(hold_steps - 1)  # one step short of 0.1 s since
+    assert sim.status().termination == Termination.NONE
+    sim.step(1)
+    status = sim.status()
+    assert status.termination == Termination.GOAL_REACHED and "held 0.1 s" in status.reason
+    sim.reset(start_pose=StartPose(*goal.centre_xy_m))  # the hold starts again with the episode
+    sim.step()
+    assert sim.status().termination == Termination.NONE
+    moved = sim.sim.qpos
+    moved[0, 0] -= goal.half_extents_xy_m[0] + 0.5  # out of the goal region: the hold starts again on return
+    sim.sim.set_state(np.array([0]), moved)
+    sim.step(hold_steps)
+    assert sim.status().termination == Termination.NONE
+    with pytest.raises(ConfigError, match="goal_hold_s"):
+        TerminationConfig(goal_hold_s=-1.0)
+
+
 def test_reset_without_a_kind_keeps_kind_and_level():
     sim = RobotSim(SimConfig(), kind="T4_stairs", level=3, seed=1)
     sim.reset(None, 0, seed=1)

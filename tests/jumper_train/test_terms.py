@@ -135,3 +135,28 @@ def test_path_velocity_tracking_pays_only_along_the_commanded_path(repo_root, sm
     assert expected < 0.1 and np.allclose(track_lin_vel_exp(off, std=0.25), 1.0)  # the heading-frame term is fooled
     faster = dataclasses.replace(on, base_lin_vel_w=2.0 * along)
     np.testing.assert_allclose(track_path_vel_exp(faster, std=0.25), 1.0)  # one-sided: overspeed is not punished
+
+
+def test_goal_reached_ends_on_entering_or_after_the_hold():
+    from types import SimpleNamespace
+
+    from jumper_train.terms import goal_reached
+
+    s = SimpleNamespace(dt=0.02, goal_steps=np.array([0, 1, 99, 100, 250]))
+    assert goal_reached(s).tolist() == [False, True, True, True, True]  # hold_s 0: the paper's rule
+    assert goal_reached(s, hold_s=2.0).tolist() == [False, False, False, True, True]
+
+
+def test_the_goal_approach_terms_pay_in_full_inside_the_goal_only_when_asked():
+    from types import SimpleNamespace
+
+    from jumper_train.terms import goal_heading_exp, goal_velocity
+
+    # two robots past the goal's centre, moving and facing away from it: one inside the strip, one outside
+    s = SimpleNamespace(goal_w=np.zeros((2, 2)), base_pos_w=np.array([[0.5, 0.0, 0.3], [0.5, 0.0, 0.3]]),
+                        base_lin_vel_w=np.array([[0.4, 0.0, 0.0]] * 2), goal_speed=np.full(2, 0.5),
+                        heading_yaw=np.zeros(2), goal_steps=np.array([7, 0]))
+    assert goal_velocity(s).tolist() == pytest.approx([-0.8, -0.8])
+    assert goal_velocity(s, full_in_goal=True).tolist() == pytest.approx([1.0, -0.8])
+    assert goal_heading_exp(s).tolist() == pytest.approx([np.exp(-np.pi)] * 2)
+    assert goal_heading_exp(s, full_in_goal=True).tolist() == pytest.approx([1.0, np.exp(-np.pi)])
