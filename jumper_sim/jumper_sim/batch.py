@@ -48,6 +48,18 @@ def _as_batch(value: np.ndarray | float, n: int, name: str, width: int = robot.N
     return array
 
 
+def _imu_site_is_the_base_frame(model: mujoco.MjModel) -> bool:
+    """The IMU orientation sensor's site sits on the free-joint body, unrotated: its orientation and gyro are then
+    the base's, which qpos and qvel give for the state after a step (sensordata lags one physics step)."""
+    sensor = model.sensor(robot.QUAT_SENSOR)
+    if int(sensor.objtype[0]) != int(mujoco.mjtObj.mjOBJ_SITE):
+        return False
+    site = int(sensor.objid[0])
+    free = [j for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
+    return (len(free) == 1 and int(model.site_bodyid[site]) == int(model.jnt_bodyid[free[0]])
+            and bool(np.allclose(model.site_quat[site], (1.0, 0.0, 0.0, 0.0))))
+
+
 class BatchedSim:
     """N simulations of one model; `step` holds a joint-target command for `decimation` physics steps.
 
@@ -57,7 +69,9 @@ class BatchedSim:
       joint_pos (N,12), joint_vel (N,12) in robot.JOINT_NAMES order, joint_torque (N,12) applied after the clamp,
       foot_pos_w (N,4,3), foot_contact (N,4) bool, foot_force_w (N,4,3) ground force on each foot,
       foot_force_n (N,4) its magnitude, forbidden_contact (N, len(robot.CONTACT_GROUP_NAMES)) bool,
-      imu_gyro_b (N,3), imu_accel_b (N,3), imu_quat_wxyz (N,4) (the IMU site's orientation),
+      imu_gyro_b (N,3), imu_accel_b (N,3), imu_quat_wxyz (N,4) (the IMU site's orientation and angular velocity are
+      those of the state after the step, as base_quat_wxyz; MuJoCo's sensordata after a step holds the state before
+      it, which is what imu_accel_b still reads: acceleration needs the step's dynamics),
       unstable (N,) bool: MuJoCo raised a warning (e.g. diverging accelerations) in that env during the step;
       reset those envs (MuJoCo has already reset their data to the model defaults).
     """
@@ -73,6 +87,7 @@ class BatchedSim:
         self.n_envs = n_envs
         self.decimation = decimation
         self.index = ModelIndex.of(model)
+        self._imu_is_base = _imu_site_is_the_base_frame(model)
         self.control_dt_s = model.opt.timestep * decimation
         self._batch = mujoco.batch.Batch(model, n_envs, n_threads)
         self._qpos = self._batch.bind("qpos")
@@ -305,10 +320,14 @@ class BatchedSim:
 
     @property
     def imu_gyro_b(self) -> np.ndarray:
+        if self._imu_is_base:  # the site turns with the base: the free joint's body-frame rate, after the step
+            return self.base_ang_vel_b
         return self._cached("imu_gyro_b", lambda: self._last[:, self.index.gyro])
 
     @property
     def imu_quat_wxyz(self) -> np.ndarray:
+        if self._imu_is_base:
+            return self.base_quat_wxyz
         return self._cached("imu_quat_wxyz", lambda: self._last[:, self.index.imu_quat])
 
     @property

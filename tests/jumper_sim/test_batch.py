@@ -220,3 +220,28 @@ def test_contacts_and_standing_on_a_heightfield_terrain():
     for _ in range(50):
         plane.step(robot.DEFAULT_JOINT_POS[None])
     np.testing.assert_allclose(sim.foot_pos_w[0, :, 2] - feet_ground, plane.foot_pos_w[0, :, 2], atol=0.002)
+
+
+def test_the_imu_reads_the_state_after_the_step_as_the_base_does(model):
+    """sim_node's IMU (orientation, gyro) is the state the joints are read at, not MuJoCo's sensordata of the
+    step's start: the trainer observes qpos/qvel, and a controller fed a 2 ms older IMU saw another robot."""
+    sim = BatchedSim(model, 2, n_threads=1, decimation=5)
+    qvel = np.zeros((2, model.nv))
+    qvel[:, 3:6] = (1.5, -2.0, 0.7)  # a tumbling base: orientation and rate change within one physics step
+    qpos = np.tile(home_qpos(model), (2, 1))
+    qpos[:, 2] = 1.0
+    sim.set_state(np.arange(2), qpos, qvel)
+    sim.step(np.tile(robot.DEFAULT_JOINT_POS, (2, 1)))
+    assert np.array_equal(sim.imu_quat_wxyz, sim.base_quat_wxyz)
+    assert np.array_equal(sim.imu_gyro_b, sim.base_ang_vel_b)
+    # MuJoCo's own sensors agree with them one physics step earlier (a plain loop on the same start)
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = qpos[0], qvel[0]
+    data.ctrl[:] = sim._ctrl[0]
+    for _ in range(5):
+        mujoco.mj_step(model, data)
+    gyro = data.sensordata[sim.index.gyro]
+    assert not np.allclose(gyro, sim.imu_gyro_b[0], atol=1e-4)  # sensordata: the state before the last step
+    mujoco.mj_forward(model, data)
+    assert np.allclose(data.sensordata[sim.index.gyro], sim.imu_gyro_b[0], atol=1e-6)
+    assert np.allclose(data.sensordata[sim.index.imu_quat], sim.imu_quat_wxyz[0], atol=1e-6)
