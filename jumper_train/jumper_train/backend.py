@@ -69,12 +69,9 @@ class MujocoBackend:
 
     def randomize(self, rng: np.random.Generator, cfg: Any) -> None:
         """Per-env physical parameters (Playground Handstand's ranges, jumper_sim.randomize), drawn once per env."""
-        from jumper_sim.randomize import RandomizationRanges, randomize_envs
+        from jumper_sim.randomize import randomize_envs
 
-        ranges = RandomizationRanges(friction=cfg.floor_friction, link_mass_scale=cfg.link_mass_scale,
-                                     base_mass_add_kg=cfg.torso_mass_add_kg, armature_scale=cfg.armature_scale,
-                                     frictionloss_scale=cfg.frictionloss_scale, base_com_offset_m=cfg.base_com_offset_m)
-        randomize_envs(self._sim, np.arange(self.n_envs), rng, ranges)
+        randomize_envs(self._sim, np.arange(self.n_envs), rng, cfg.ranges())
 
 
 BACKENDS: dict[str, Callable[..., Backend]] = {"mujoco": MujocoBackend}

@@ -142,6 +142,14 @@ class RandomizationConfig:
         if not 0.0 <= self.base_com_offset_m < 0.2:
             raise ConfigError(f"randomization.base_com_offset_m must be in [0, 0.2) m, got {self.base_com_offset_m}")
 
+    def ranges(self) -> Any:
+        """These ranges as jumper_sim.randomize.RandomizationRanges, as sim_node's DomainRandomizationConfig."""
+        from jumper_sim.randomize import RandomizationRanges
+
+        return RandomizationRanges(friction=self.floor_friction, link_mass_scale=self.link_mass_scale,
+                                   base_mass_add_kg=self.torso_mass_add_kg, armature_scale=self.armature_scale,
+                                   frictionloss_scale=self.frictionloss_scale, base_com_offset_m=self.base_com_offset_m)
+
 
 @dataclasses.dataclass(frozen=True)
 class MetricsConfig:

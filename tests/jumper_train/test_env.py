@@ -267,3 +267,14 @@ def test_the_contract_says_whether_the_stance_legs_links_may_touch(repo_root, sm
     rules = {stage: JumperEnv(small_config(repo_root, stage, n_envs=2).env, stage, seed=0).contract.stance_leg_may_touch
              for stage in (0, 2, 3)}
     assert rules == {0: False, 2: False, 3: True}
+
+
+def test_the_trainers_randomisation_is_jumper_sims_with_its_ranges():
+    from jumper_sim.randomize import RandomizationRanges
+    from jumper_train.config import RandomizationConfig
+
+    cfg = RandomizationConfig(floor_friction=(0.3, 0.9), link_mass_scale=(0.8, 1.2), torso_mass_add_kg=(-0.5, 2.0),
+                              armature_scale=(1.0, 1.1), frictionloss_scale=(0.7, 1.3), base_com_offset_m=0.02)
+    assert cfg.ranges() == RandomizationRanges(friction=(0.3, 0.9), link_mass_scale=(0.8, 1.2),
+                                               base_mass_add_kg=(-0.5, 2.0), armature_scale=(1.0, 1.1),
+                                               frictionloss_scale=(0.7, 1.3), base_com_offset_m=0.02)
