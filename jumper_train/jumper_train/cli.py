@@ -180,7 +180,7 @@ def cmd_sim2sim(args) -> int:
 
     config = Sim2SimConfig(episode_s=args.episode_s, jitter=args.jitter, physics_dt_s=args.physics_dt_s,
                            terrain=args.terrain, level=args.level, cmd_vel=_cmd_vel(args.cmd_vel),
-                           grid_ticks=args.grid_ticks, sim2real=args.sim2real)
+                           grid_ticks=args.grid_ticks, sim2real=args.sim2real, goal_hold_s=args.goal_hold_s)
     return run_cli(args.policy, args.latency_ms, args.episodes, args.seed, config, args.json,
                    progress=not args.no_progress)
 
@@ -274,6 +274,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--terrain", default=None, help="plane or a jumper_sim terrain kind (default: config/sim.yaml's)")
     p.add_argument("--level", type=int, default=None, help="terrain level (default: config/sim.yaml's)")
     p.add_argument("--episode-s", type=float, default=12.0, help="sim seconds per episode, STAND included")
+    p.add_argument("--goal-hold-s", type=float, default=None,
+                   help="goal policies: the goal counts once held this long (default: config/sim.yaml's "
+                        "termination.goal_hold_s)")
     p.add_argument("--seed", type=int, default=0, help="first episode seed")
     p.add_argument("--cmd-vel", default="0,0,0", help="velocity policies: vx,vy,wz sent as /cmd_vel (default 0,0,0)")
     p.add_argument("--json", help="also write rows and per-episode outcomes to this JSON file")

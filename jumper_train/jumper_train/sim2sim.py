@@ -29,7 +29,8 @@ entering POLICY to the failure. Success: stage 0 uses eval.py's stage-0 definiti
 episode run): the handstand is held at every control tick of the episode's last metrics.hold_window_s (5 s): both
 rear feet off the ground (no contact in any physics step since the previous tick, as the trainer's foot contact is
 any substep of a control step) and the body x axis >= metrics.hold_min_pitch_deg (45) below the horizon; goal
-policies on a terrain with a goal: the goal region reached; velocity stages >= 1: survived, and no foot but the
+policies on a terrain with a goal: the goal region reached and held for config/sim.yaml's termination.goal_hold_s
+(or --goal-hold-s; the controller goes on running the policy there, as it does on a robot); velocity stages >= 1: survived, and no foot but the
 stance foot on the ground at any tick after the trainer's monopedal grace (non_stance_foot_contact grace_steps,
 counted from entering POLICY). Episode i of a sweep uses seed
 seed + i at every latency (phase, latency draws and the sim's reset), so the rows compare the same episodes.
@@ -79,6 +80,7 @@ class Sim2SimConfig:
     # True: RobotSim's sim-to-real emulation (config/sim.yaml sim.sim2real: sensor noise, its own action latency on
     # top of the emulated link's, per-episode domain randomisation), the harder test before a robot
     sim2real: bool = False
+    goal_hold_s: float | None = None  # None: config/sim.yaml's termination.goal_hold_s
     controller_config_path: pathlib.Path = CONTROLLER_YAML
     sim_config_path: pathlib.Path = SIM_YAML
 
@@ -91,6 +93,8 @@ class Sim2SimConfig:
             raise ValueError(f"--physics-dt-s must be in (0, 0.02], got {self.physics_dt_s}")
         if self.level is not None and self.level < 0:
             raise ValueError(f"--level must be >= 0, got {self.level}")
+        if self.goal_hold_s is not None and not (math.isfinite(self.goal_hold_s) and self.goal_hold_s >= 0.0):
+            raise ValueError(f"--goal-hold-s must be >= 0, got {self.goal_hold_s}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -233,6 +237,10 @@ class Sim2Sim:
             s2r = dataclasses.replace(self.node_config.sim.sim2real, enabled=True)
             self.node_config = dataclasses.replace(self.node_config,
                                                    sim=dataclasses.replace(self.node_config.sim, sim2real=s2r))
+        if config.goal_hold_s is not None:
+            rules = dataclasses.replace(self.node_config.sim.termination, goal_hold_s=config.goal_hold_s)
+            self.node_config = dataclasses.replace(self.node_config, sim=dataclasses.replace(
+                self.node_config.sim, termination=rules))
         if self.contract.stance_leg_may_touch:  # judge its episodes by the contact rule it was trained under
             rules = dataclasses.replace(self.node_config.sim.termination, stance_leg_may_touch=True)
             self.node_config = dataclasses.replace(self.node_config, sim=dataclasses.replace(
@@ -485,7 +493,9 @@ def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
     if harness.contract.stage == 0:
         success = "handstand held (eval.py stage 0)"
     elif harness.contract.command_type == "goal":
-        success = "success: the goal region reached within the episode"
+        hold = node.sim.termination.goal_hold_s
+        success = ("success: the goal region reached within the episode"
+                   + (f" and held {hold:g} s" if hold > 0.0 else ""))
     else:
         success = "success: survived on the stance foot alone after the trainer's grace (counted from POLICY)"
     head = (f"sim2sim of `{harness.policy_path}` (stage {harness.contract.stage}): ControllerCore -> RobotSim, "
@@ -514,6 +524,7 @@ def write_json(path: str | pathlib.Path, harness: Sim2Sim, results, seed: int) -
     doc = {"policy": str(harness.policy_path), "stage": harness.contract.stage, "seed": seed,
            "physics_dt_s": harness.dt_s, "terrain": harness.node_config.terrain, "level": harness.node_config.level,
            "episode_s": cfg.episode_s, "jitter": cfg.jitter,
+           "goal_hold_s": harness.node_config.sim.termination.goal_hold_s,
            "rows": [dataclasses.asdict(row) for row, _ in results],
            "episodes": [dataclasses.asdict(o) for _, outcomes in results for o in outcomes]}
     path.write_text(json.dumps(doc, indent=1))

@@ -320,6 +320,13 @@ def test_the_table_of_a_goal_policy_counts_the_goal_reached(request):
     assert goal.contract.command_type == "goal"
     text = table(goal, [LatencyRow(0.0, 1, 100.0, 100.0, None, {})], 0)
     assert "the goal region reached" in text and "stance foot alone" not in text
+    held = Sim2Sim(root / "models/policies/stage3/policy.onnx",
+                   Sim2SimConfig(episode_s=3.0, terrain="T5_gap", level=0, goal_hold_s=4.5))
+    assert held.node_config.sim.termination.goal_hold_s == 4.5  # --goal-hold-s over config/sim.yaml's
+    assert "the goal region reached within the episode and held 4.5 s" in table(
+        held, [LatencyRow(0.0, 1, 100.0, 100.0, None, {})], 0)
+    with pytest.raises(ValueError, match="--goal-hold-s"):
+        Sim2SimConfig(goal_hold_s=-1.0)
 
 
 def test_sim2sim_judges_by_the_contact_rule_in_the_contract(request, tmp_path):
