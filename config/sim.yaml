@@ -71,6 +71,7 @@ sim_node:
         bounds_m: 0.0            # > 0: |x|, |y| from the start beyond this ends the episode (terrains: their edges)
         time_out_s: 0.0          # > 0: episode length limit
         max_drop_below_start_m: 0.3  # base this far below the start ground (fell into a T5/T6 pit) -> fall
+        goal_hold_s: 0.0         # the goal counts once the base stayed this long in the goal region (0: on entering)
       sim2real:
         enabled: false           # sensor noise, action latency and domain randomisation, all off by default
         joint_pos_noise_rad: 0.01
