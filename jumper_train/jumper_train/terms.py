@@ -288,6 +288,13 @@ def goal_velocity(s: EnvState, full_in_goal: bool = False):
     return np.where(s.goal_steps > 0, 1.0, r) if full_in_goal else r
 
 
+@reward("goal_still_exp")
+def goal_still_exp(s: EnvState, std_mps: float = 0.5):
+    """Inside the goal region: exp(-|v_xy|^2 / std^2), the robot staying where its goal is; 0 outside."""
+    v2 = np.sum(np.square(s.base_lin_vel_w[:, :2]), axis=1)
+    return np.where(s.goal_steps > 0, np.exp(-v2 / std_mps ** 2), 0.0)
+
+
 @reward("goal_heading_exp")
 def goal_heading_exp(s: EnvState, full_in_goal: bool = False):
     """exp(-|yaw error|) between the heading and the direction to the goal; full_in_goal: 1 inside the goal

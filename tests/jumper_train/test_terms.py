@@ -160,3 +160,13 @@ def test_the_goal_approach_terms_pay_in_full_inside_the_goal_only_when_asked():
     assert goal_velocity(s, full_in_goal=True).tolist() == pytest.approx([1.0, -0.8])
     assert goal_heading_exp(s).tolist() == pytest.approx([np.exp(-np.pi)] * 2)
     assert goal_heading_exp(s, full_in_goal=True).tolist() == pytest.approx([1.0, np.exp(-np.pi)])
+
+
+def test_goal_still_pays_for_standing_still_inside_the_goal_only():
+    from types import SimpleNamespace
+
+    from jumper_train.terms import goal_still_exp
+
+    s = SimpleNamespace(base_lin_vel_w=np.array([[0.0, 0.0, 0.3], [0.3, 0.4, 0.0], [0.0, 0.0, 0.0]]),
+                        goal_steps=np.array([3, 3, 0]))
+    assert goal_still_exp(s).tolist() == pytest.approx([1.0, np.exp(-1.0), 0.0])  # |v_xy| 0.5 = the std
