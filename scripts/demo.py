@@ -53,13 +53,14 @@ def find_policy(explicit: str | None) -> Path:
     raise SystemExit(f"demo: no exported policy under {root} (train one: jumper-train stage 0 --out runs/stage0)")
 
 
-def policy_stage(path: Path) -> tuple[int, str, str, bool]:
-    """(stage, designated stance leg, command type, whether that leg's links may touch) from the ONNX's contract."""
+def policy_stage(path: Path) -> tuple[int, str, str, bool, float]:
+    """(stage, designated stance leg, command type, whether that leg's links may touch, the goal hold it trained
+    under) from the ONNX's contract."""
     from jumper_policy.contract import read_from_onnx
 
     contract = read_from_onnx(path)
     return (int(contract.stage), str(contract.stance_leg), str(contract.command_type),
-            bool(contract.stance_leg_may_touch))
+            bool(contract.stance_leg_may_touch), float(contract.goal_hold_s))
 
 
 def course_sim_params(stage: int, command_type: str) -> dict:
@@ -99,10 +100,14 @@ def monopedal_sim_params(stage: int, stance_leg: str, grace_s: float) -> dict:
     return {"sim.termination.allowed_feet": [stance_leg], "sim.termination.allowed_feet_grace_s": grace_s}
 
 
-def contact_rule_sim_params(stance_leg_may_touch: bool) -> dict:
-    """sim_node parameters of the contact rule the policy trained under (its contract): with the paper's, the stance
-    leg's hip, thigh and calf touching do not end the episode; sim.yaml's default forbids them."""
-    return {"sim.termination.stance_leg_may_touch": True} if stance_leg_may_touch else {}
+def contact_rule_sim_params(stance_leg_may_touch: bool, goal_hold_s: float = 0.0) -> dict:
+    """sim_node parameters of the episode rules the policy trained under (its contract): with the paper's contact
+    rule, the stance leg's hip, thigh and calf touching do not end the episode (sim.yaml's default forbids them);
+    with a goal hold, the goal counts once the robot has stayed that long in the goal region."""
+    params = {"sim.termination.stance_leg_may_touch": True} if stance_leg_may_touch else {}
+    if goal_hold_s > 0.0:
+        params["sim.termination.goal_hold_s"] = float(goal_hold_s)
+    return params
 
 
 @dataclass
@@ -295,7 +300,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
 
     policy = find_policy(args.policy)
-    stage, stance_leg, command_type, stance_leg_may_touch = policy_stage(policy)
+    stage, stance_leg, command_type, stance_leg_may_touch, goal_hold_s = policy_stage(policy)
     course_params = course_sim_params(stage, command_type)
     if args.monopedal_grace is None:
         args.monopedal_grace = monopedal_grace_s()
@@ -350,7 +355,7 @@ def main(argv=None) -> int:
                       "episode_status_rate_hz": 50.0, "start_paused": True}
         sim_params.update(course_params)
         sim_params.update(monopedal_sim_params(stage, stance_leg, args.monopedal_grace))
-        sim_params.update(contact_rule_sim_params(stance_leg_may_touch))
+        sim_params.update(contact_rule_sim_params(stance_leg_may_touch, goal_hold_s))
         for item in args.sim_param:
             name, sep, value = item.partition(":=")
             if not sep:

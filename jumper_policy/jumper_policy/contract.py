@@ -191,6 +191,9 @@ class PolicyContract:
     # episode: that leg's hip, thigh and calf may touch); False = only its foot may (policies before the field). Not
     # a controller input: simulators that judge its episodes (sim2sim, `make demo`) apply the same rule
     stance_leg_may_touch: bool = False
+    # goal policies: how long the base had to stay in the goal region before its training episode counted the goal
+    # (s); 0 = on entering (the paper's rule, and policies before the field). Not a controller input, as above
+    goal_hold_s: float = 0.0
 
     def __post_init__(self) -> None:
         if self.version != CONTRACT_VERSION:
@@ -230,6 +233,11 @@ class PolicyContract:
             problems.append(f"heading_control needs command_type 'velocity', got {self.command_type!r}")
         if not isinstance(self.stance_leg_may_touch, bool):
             problems.append(f"stance_leg_may_touch must be true or false, got {self.stance_leg_may_touch!r}")
+        if not (isinstance(self.goal_hold_s, (int, float)) and not isinstance(self.goal_hold_s, bool)
+                and math.isfinite(self.goal_hold_s) and self.goal_hold_s >= 0.0):
+            problems.append(f"goal_hold_s must be a number >= 0, got {self.goal_hold_s!r}")
+        elif self.goal_hold_s > 0.0 and self.command_type != "goal":
+            problems.append(f"goal_hold_s needs command_type 'goal', got {self.command_type!r}")
         if self.velocity_command_range is not None:
             box = tuple(tuple(float(v) for v in axis) for axis in self.velocity_command_range)
             object.__setattr__(self, "velocity_command_range", box)

@@ -275,8 +275,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--level", type=int, default=None, help="terrain level (default: config/sim.yaml's)")
     p.add_argument("--episode-s", type=float, default=12.0, help="sim seconds per episode, STAND included")
     p.add_argument("--goal-hold-s", type=float, default=None,
-                   help="goal policies: the goal counts once held this long (default: config/sim.yaml's "
-                        "termination.goal_hold_s)")
+                   help="goal policies: the goal counts once held this long (default: the contract's "
+                        "goal_hold_s, the rule it trained under; 0 there: config/sim.yaml's)")
     p.add_argument("--seed", type=int, default=0, help="first episode seed")
     p.add_argument("--cmd-vel", default="0,0,0", help="velocity policies: vx,vy,wz sent as /cmd_vel (default 0,0,0)")
     p.add_argument("--json", help="also write rows and per-episode outcomes to this JSON file")

@@ -224,7 +224,12 @@ class JumperEnv:
                                     e.max_base_height_m),
             provenance=Provenance(config_hash="", iteration=0, env_steps=0, created_utc=""),
             heading_control=self._heading_control_contract(), velocity_command_range=self._command_range_contract(),
-            stance_leg_may_touch=self._stance_leg_may_touch())
+            stance_leg_may_touch=self._stance_leg_may_touch(), goal_hold_s=self._goal_hold_s())
+
+    def _goal_hold_s(self) -> float:
+        """goal_reached's hold_s (0: the goal counted on entering, or no goal termination)."""
+        holds = [float(t.params.get("hold_s", 0.0)) for t in self.cfg.terminations if t.name == "goal_reached"]
+        return max(holds, default=0.0)
 
     def _stance_leg_may_touch(self) -> bool:
         """The paper's contact rule: no illegal_contact termination lists a link of the stance leg."""

@@ -29,8 +29,9 @@ entering POLICY to the failure. Success: stage 0 uses eval.py's stage-0 definiti
 episode run): the handstand is held at every control tick of the episode's last metrics.hold_window_s (5 s): both
 rear feet off the ground (no contact in any physics step since the previous tick, as the trainer's foot contact is
 any substep of a control step) and the body x axis >= metrics.hold_min_pitch_deg (45) below the horizon; goal
-policies on a terrain with a goal: the goal region reached and held for config/sim.yaml's termination.goal_hold_s
-(or --goal-hold-s; the controller goes on running the policy there, as it does on a robot); velocity stages >= 1: survived, and no foot but the
+policies on a terrain with a goal: the goal region reached and held for --goal-hold-s, else for the contract's
+goal_hold_s (the rule it trained under), else config/sim.yaml's termination.goal_hold_s (the controller goes on
+running the policy there, as it does on a robot); velocity stages >= 1: survived, and no foot but the
 stance foot on the ground at any tick after the trainer's monopedal grace (non_stance_foot_contact grace_steps,
 counted from entering POLICY). Episode i of a sweep uses seed
 seed + i at every latency (phase, latency draws and the sim's reset), so the rows compare the same episodes.
@@ -80,7 +81,7 @@ class Sim2SimConfig:
     # True: RobotSim's sim-to-real emulation (config/sim.yaml sim.sim2real: sensor noise, its own action latency on
     # top of the emulated link's, per-episode domain randomisation), the harder test before a robot
     sim2real: bool = False
-    goal_hold_s: float | None = None  # None: config/sim.yaml's termination.goal_hold_s
+    goal_hold_s: float | None = None  # None: the contract's goal_hold_s where > 0, else config/sim.yaml's
     controller_config_path: pathlib.Path = CONTROLLER_YAML
     sim_config_path: pathlib.Path = SIM_YAML
 
@@ -237,8 +238,10 @@ class Sim2Sim:
             s2r = dataclasses.replace(self.node_config.sim.sim2real, enabled=True)
             self.node_config = dataclasses.replace(self.node_config,
                                                    sim=dataclasses.replace(self.node_config.sim, sim2real=s2r))
-        if config.goal_hold_s is not None:
-            rules = dataclasses.replace(self.node_config.sim.termination, goal_hold_s=config.goal_hold_s)
+        # the goal rule: --goal-hold-s, else the one the policy trained under (its contract), else sim.yaml's
+        hold = config.goal_hold_s if config.goal_hold_s is not None else (self.contract.goal_hold_s or None)
+        if hold is not None:
+            rules = dataclasses.replace(self.node_config.sim.termination, goal_hold_s=hold)
             self.node_config = dataclasses.replace(self.node_config, sim=dataclasses.replace(
                 self.node_config.sim, termination=rules))
         if self.contract.stance_leg_may_touch:  # judge its episodes by the contact rule it was trained under

@@ -79,7 +79,7 @@ def test_the_shipped_policy_stays_up_in_policy_mode(ros_env, policy_under_test, 
     terrain, level = DEFAULT_COURSE.get(contract.stage, ("plane", 0))
     sim_rules = course_sim_params(contract.stage, contract.command_type)
     sim_rules.update(monopedal_sim_params(contract.stage, contract.stance_leg, monopedal_grace_s()))
-    sim_rules.update(contact_rule_sim_params(contract.stance_leg_may_touch))
+    sim_rules.update(contact_rule_sim_params(contract.stance_leg_may_touch, contract.goal_hold_s))
     failed_starts = []
     for attempt in range(START_ATTEMPTS):
         problems = _one_start(policy_under_test, terrain, level,

@@ -60,6 +60,20 @@ def test_the_contact_rule_round_trips_an_older_contract_reads_as_the_strict_one_
         contract_from_dict(dict(older, stance_leg_may_touch="yes"))
 
 
+def test_the_goal_hold_round_trips_an_older_contract_reads_as_none_and_bad_values_are_refused(contract):
+    goal = dataclasses.replace(contract, command_type="goal", goal_hold_s=5.0)
+    assert contract_from_json(contract_to_json(goal)) == goal
+    older = contract_to_dict(goal)
+    del older["goal_hold_s"]  # exported before the field existed (stage 3 up to session 11: on entering)
+    assert contract_from_dict(older).goal_hold_s == 0.0
+    for bad, words in ((-1.0, "goal_hold_s must be a number >= 0"), (float("nan"), "goal_hold_s must be a number"),
+                       (True, "goal_hold_s must be a number")):
+        with pytest.raises(ContractError, match=words):
+            contract_from_dict(dict(older, goal_hold_s=bad))
+    with pytest.raises(ContractError, match="goal_hold_s needs command_type 'goal'"):
+        dataclasses.replace(contract, command_type="velocity", goal_hold_s=2.0)
+
+
 def test_velocity_command_range_round_trips_and_is_checked(contract):
     ranged = dataclasses.replace(contract, velocity_command_range=[[0.0, 0.5], [0, 0], [-0.5, 0.5]])
     assert ranged.velocity_command_range == ((0.0, 0.5), (0.0, 0.0), (-0.5, 0.5))

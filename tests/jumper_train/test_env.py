@@ -267,6 +267,7 @@ def test_the_contract_says_whether_the_stance_legs_links_may_touch(repo_root, sm
     rules = {stage: JumperEnv(small_config(repo_root, stage, n_envs=2).env, stage, seed=0).contract.stance_leg_may_touch
              for stage in (0, 2, 3)}
     assert rules == {0: False, 2: False, 3: True}
+    assert JumperEnv(small_config(repo_root, 2, n_envs=2).env, 2, seed=0).contract.goal_hold_s == 0.0
 
 
 def test_the_trainers_randomisation_is_jumper_sims_with_its_ranges():

@@ -346,3 +346,20 @@ def test_sim2sim_judges_by_the_contact_rule_in_the_contract(request, tmp_path):
         s2s = Sim2Sim(path, Sim2SimConfig(episode_s=3.0, terrain="T5_gap", level=0))
         rules[may_touch] = s2s.node_config.sim.termination.stance_leg_may_touch
     assert rules == {False: False, True: True}
+
+
+def test_sim2sim_counts_a_goal_by_the_hold_in_the_contract_unless_told(request, tmp_path):
+    import dataclasses
+
+    import onnx
+
+    from jumper_policy.contract import read_from_onnx, write_to_onnx
+
+    source = request.config.rootpath / "models/policies/stage3/policy.onnx"
+    path = tmp_path / "held.onnx"
+    model = onnx.load(str(source))
+    write_to_onnx(model, dataclasses.replace(read_from_onnx(source), goal_hold_s=5.0))
+    onnx.save(model, str(path))
+    holds = [Sim2Sim(path, Sim2SimConfig(episode_s=3.0, terrain="T5_gap", level=0, goal_hold_s=flag))
+             .node_config.sim.termination.goal_hold_s for flag in (None, 1.5, 0.0)]
+    assert holds == [5.0, 1.5, 0.0]
