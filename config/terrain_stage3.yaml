@@ -3,9 +3,11 @@
 # config/terrain.yaml. sim_node: --ros-args -p terrain:=T5_gap -p terrain_config_path:=<this file>; `make demo`
 # passes it for a stage-3 policy.
 # Why 4 m start platforms on 10 m tiles: the spawn is at the platform's centre, and the stage-2 guide (which never
-# saw a pit) failed once one entered its heightmap; 10 m keep the default tiles' 5 m of gaps or stones.
+# saw a pit) failed once one entered its heightmap; 11 m keep the default tiles' 5 m of gaps or stones before a
+# 2 m goal strip (session 12: the robot stops and stays in it, config/train/stage3.yaml says why).
 terrain:
-  tile_size_x_m: 10.0
+  tile_size_x_m: 11.0
+  goal_length_m: 2.0
   tile_size_y_m: 4.0
   collision: boxes
   # trenches at the easy levels (session 9; stage3.yaml says why): gaps 5 x 5 and 10 x 10 cm, then 10 cm wide and

@@ -55,8 +55,13 @@ env:
   # level): at 7750 the learner crossed 94 % of level 5 and none of level 6 (32 of 32 fell at the first gap), and
   # the stone spacing (stone and entry gaps) grew with the floor depth, so the paper's level-0 spacing over the pit
   # was never trained. The stone size is its own curriculum axis here (stones_2d): 50 cm at size levels 0-5 now.
+  # Session 12 (from iteration 9714): 11 m tiles with a 2 m goal strip (was 10 m, 1 m), where the robot must stay
+  # (terminations: goal_reached hold_s). Up to 9714 the episode ended on entering the strip, as the paper: the
+  # learner dived into it at ~2 m/s with the body pitched past vertical, and after the goal (a robot does not end)
+  # it fell within 0.5 s in 8 of 8 sim2sim starts, with the policy itself or the stage-2 guide taking over.
   terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true,
-            params: {tile_size_x_m: 10.0, tile_size_y_m: 4.0, collision: boxes,
+            params: {tile_size_x_m: 11.0, tile_size_y_m: 4.0, collision: boxes,
+                     goal_length_m: 2.0,
                      gap: {start_platform_m: 4.0, gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.30]],
                            pit_depth_m: &trench_depth [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75],
                                                        [5, 1.0], [9, 1.0]]},
@@ -72,8 +77,11 @@ env:
   # half the episodes from the controller's settled hand-over, as stage 1 (its config says why)
   init: {joint_noise_rad: 0.05, yaw_range_rad: 0.2, random_initial_episode_step: true, settled_stand_fraction: 0.5}
   rewards:
-    - {name: goal_velocity, weight: 1.5}
-    - {name: goal_heading_exp, weight: 0.5}
+    # full_in_goal: both are 1 inside the goal strip (nothing left to approach; past its centre the direction to
+    # the goal turns round), so the hold is paid as the approach was; goal_still_exp pays for standing still there
+    - {name: goal_velocity, weight: 1.5, params: {full_in_goal: true}}
+    - {name: goal_heading_exp, weight: 0.5, params: {full_in_goal: true}}
+    - {name: goal_still_exp, weight: 1.0, params: {std_mps: 0.5}}
     # the paper's -200. Tried -50 (session-6 run, iterations 2104-2290): with -200 the learner had hopped to the
     # first pit and held there (iteration 1947 on T5 level 0: 24 of 32 episodes 15-20 cm short of a 10 cm gap to
     # the time-out, none crossed); with -50 within 40 iterations it hopped to the edge, kept its foot there and
@@ -111,7 +119,10 @@ env:
     # time of its own to settle onto FL. Once the guide is scheduled out, the same 3 s cover its own stand-up.
     - {name: non_stance_foot_contact, params: {grace_steps: 150}}
     - {name: fell_in_pit, params: {min_z_m: -0.3}}   # gap/stone tops at z 0, pits 1 m deep
-    - {name: goal_reached}
+    # success once the base has stayed 5 s in the goal strip (the +200 is paid then); the paper ends on entering.
+    # 2 s (9714-10023) let it hop on through the 2 m strip at 0.5 m/s: at 10000 5 of 10 sim2sim starts left it by
+    # its far end within 6 s
+    - {name: goal_reached, params: {hold_s: 5.0}}
 # the dense baselines (--baseline dense | dense-pretrained) add these (paper Table I "dense terms")
 dense_rewards:
   - {name: out_platform, weight: 10.0, params: {distance_m: 3.0}}

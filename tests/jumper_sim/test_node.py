@@ -311,7 +311,7 @@ def test_course_goal_on_request(launcher, probe):
                                                      "terrain_config_path": str(course), "publish_course_goal": True})
     _wait(lambda: len(goals) >= 3, 30.0, "/goal_pose", launcher)
     expected = terrain.make_terrain("T5_gap", 2, 0, terrain.load_terrain_config(course)).goal.centre_xy_m
-    assert expected[0] == pytest.approx(7.5)  # spawn at the 4 m platform's centre, goal strip 9-10 m on the tile
+    assert expected[0] == pytest.approx(8.0)  # spawn at the 4 m platform's centre, goal strip 9-11 m on the tile
     last = goals[-1]
     assert (last.pose.position.x, last.pose.position.y) == pytest.approx(expected)
     assert last.header.frame_id == "odom" and last.pose.orientation.w == 1.0

@@ -499,7 +499,8 @@ def test_course_files_by_stage(repo_root):
     assert T.course_config_path(1) == T.course_config_path(2) == T.config_path()
     stage3 = T.load_terrain_config(T.course_config_path(3))
     assert T.course_config_path(3).parent == T.config_path().parent
-    assert stage3.gap.start_platform_m == stage3.stones.start_platform_m == 4.0 and stage3.tile_size_x_m == 10.0
+    assert stage3.gap.start_platform_m == stage3.stones.start_platform_m == 4.0 and stage3.tile_size_x_m == 11.0
+    assert stage3.goal_length_m == 2.0  # the 2 m goal strip a stage-3 policy stops and stays in
     # trenches and shallow floors at levels 0-4 under the paper's level-0 gap and stones; levels 5-9 are the paper's
     # levels 0-4 (terrain.yaml's Table IV ramps) over the 1 m pit
     paper = T.TerrainConfig()

@@ -270,6 +270,61 @@ def test_the_contract_says_whether_the_stance_legs_links_may_touch(repo_root, sm
     assert JumperEnv(small_config(repo_root, 2, n_envs=2).env, 2, seed=0).contract.goal_hold_s == 0.0
 
 
+def _stage3_env_with_robot_in_its_goal(repo_root, small_config):
+    """A stage-3 env whose env 0 stands (held by set_state) 0.5 m into its goal strip, hovering above it."""
+    cfg = small_config(repo_root, 3, n_envs=2)
+    env = JumperEnv(dataclasses.replace(cfg.env, init=dataclasses.replace(
+        cfg.env.init, random_initial_episode_step=False, settled_stand_fraction=0.0)), 3, seed=0)
+    env.reset()
+    return cfg, env
+
+
+def _put_in_goal(env):
+    qpos = env.backend.qpos
+    root = env.backend.index.root_qpos
+    qpos[0, root:root + 2] = (env.goal_w[0, 0] - env.goal_half[0, 0] + 0.5, env.goal_w[0, 1])
+    qpos[0, root + 2] = env.terrain_height(qpos[0, root:root + 2][None])[0] + 0.32
+    env.backend.set_state(np.array([0]), qpos[[0]])
+
+
+def test_stage3_succeeds_only_after_holding_its_goal_for_hold_s(repo_root, small_config):
+    """Stage 3 asks the robot to stay in the goal strip for goal_reached's hold_s (the paper ends on entering):
+    the +200 and the success come on the step the hold completes, not before."""
+    cfg, env = _stage3_env_with_robot_in_its_goal(repo_root, small_config)
+    (rule,) = [t for t in cfg.env.terminations if t.name == "goal_reached"]
+    hold_steps = round(rule.params["hold_s"] / env.dt)
+    assert hold_steps == 250 and env.goal_half[0, 0] == pytest.approx(1.0)  # 5 s in a 2 m strip
+    for step in range(1, hold_steps + 1):
+        _put_in_goal(env)  # held in place: nothing falls while the steps count
+        result = env.step(np.zeros((2, 12)))
+        assert env.goal_steps[0] == (0 if result.done[0] else step)
+        if step < hold_steps:
+            assert not result.done[0], step
+            assert result.reward_terms["out_bound"][0] == 0.0
+            # inside the strip the approach terms pay in full: there is nothing left to approach
+            assert result.reward_terms["goal_velocity"][0] == pytest.approx(1.5 * env.dt)
+    assert result.done[0] and not result.time_out[0]
+    assert env.contract.goal_hold_s == rule.params["hold_s"]  # carried to sim2sim and `make demo`
+    (record,) = [r for r in result.episodes]
+    assert record["success"] and record["reached"] and "goal_reached" in record["ended_by"]
+    assert result.reward_terms["out_bound"][0] == pytest.approx(200.0 * env.dt)
+    assert env.goal_steps[0] == 0  # the reset env starts counting again
+
+
+def test_leaving_the_goal_strip_restarts_the_hold(repo_root, small_config):
+    cfg, env = _stage3_env_with_robot_in_its_goal(repo_root, small_config)
+    for _ in range(30):
+        _put_in_goal(env)
+        env.step(np.zeros((2, 12)))
+    assert env.goal_steps[0] == 30
+    qpos = env.backend.qpos
+    root = env.backend.index.root_qpos
+    qpos[0, root] = env.goal_w[0, 0] - env.goal_half[0, 0] - 0.3  # 30 cm short of the strip
+    env.backend.set_state(np.array([0]), qpos[[0]])
+    result = env.step(np.zeros((2, 12)))
+    assert env.goal_steps[0] == 0 and not result.done[0]
+
+
 def test_the_trainers_randomisation_is_jumper_sims_with_its_ranges():
     from jumper_sim.randomize import RandomizationRanges
     from jumper_train.config import RandomizationConfig

@@ -209,3 +209,21 @@ def test_endings_count_the_terminations_and_name_an_illegal_contacts_bodies():
                       "illegal_contact (base, FR_calf)+non_stance_foot_contact": 1}
     assert list(counts)[0] == "illegal_contact (FL_calf)"  # most frequent first
     assert endings_words({"goal_reached": 3, "?": 1}) == "goal_reached 3, ? 1"
+
+
+def test_the_paper_ramps_eval_config_is_stage3s_without_our_ramps(repo_root):
+    """eval/paper/stage3_paper_ramps_hold.yaml (the paper rows of the card) is config/train/stage3.yaml with the
+    paper's Table IV levels: only the trench ramps and the stones' ramps are dropped."""
+    import dataclasses
+
+    from jumper_train.config import load_train_config
+
+    ours = load_train_config(repo_root / "config/train/stage3.yaml")
+    paper = load_train_config(repo_root / "models/policies/stage3/eval/paper/stage3_paper_ramps_hold.yaml")
+    mine = dict(ours.env.terrain.params)
+    mine["gap"] = {"start_platform_m": mine["gap"]["start_platform_m"]}
+    mine["stones"] = {"start_platform_m": mine["stones"]["start_platform_m"]}
+    assert paper.env.terrain.params == mine
+    same_terrain = dataclasses.replace(ours.env.terrain, params=paper.env.terrain.params)
+    assert paper.env == dataclasses.replace(ours.env, terrain=same_terrain)
+    assert paper.ppo == ours.ppo and paper.network == ours.network
