@@ -238,16 +238,18 @@ class Sim2Sim:
             s2r = dataclasses.replace(self.node_config.sim.sim2real, enabled=True)
             self.node_config = dataclasses.replace(self.node_config,
                                                    sim=dataclasses.replace(self.node_config.sim, sim2real=s2r))
-        # the goal rule: --goal-hold-s, else the one the policy trained under (its contract), else sim.yaml's
+        # judge its episodes by the rules it trained under (its contract): the contact rule, and the goal hold
+        # (--goal-hold-s over the contract's, the contract's over sim.yaml's)
+        rules = {}
+        if self.contract.stance_leg_may_touch:
+            rules["stance_leg_may_touch"] = True
         hold = config.goal_hold_s if config.goal_hold_s is not None else (self.contract.goal_hold_s or None)
         if hold is not None:
-            rules = dataclasses.replace(self.node_config.sim.termination, goal_hold_s=hold)
+            rules["goal_hold_s"] = hold
+        if rules:
+            termination = dataclasses.replace(self.node_config.sim.termination, **rules)
             self.node_config = dataclasses.replace(self.node_config, sim=dataclasses.replace(
-                self.node_config.sim, termination=rules))
-        if self.contract.stance_leg_may_touch:  # judge its episodes by the contact rule it was trained under
-            rules = dataclasses.replace(self.node_config.sim.termination, stance_leg_may_touch=True)
-            self.node_config = dataclasses.replace(self.node_config, sim=dataclasses.replace(
-                self.node_config.sim, termination=rules))
+                self.node_config.sim, termination=termination))
         node = self.node_config
         self.heightmap_config = heightmap.load_heightmap_config(node.heightmap_config_path or None)
         # sim.yaml's "" = the course file of the policy's stage (stage 3: its 4 m start platforms), as `make demo`
