@@ -46,7 +46,7 @@ class PPOConfig:
     # Off by default: it keeps rsl_rl's fp32 numerics. On, the new-policy means carry ~0.4 % relative error, i.e.
     # importance ratios of 1 +- ~0.01 at the first epoch, well inside the 0.2 clip. Only on a CPU with native
     # bfloat16 products (native_bf16_cpu): elsewhere it is emulated, and the update ran 8x slower (an AMD EPYC
-    # with AVX2 only, session 12: 16 s instead of ~2 s per iteration), so there the update stays in fp32.
+    # with AVX2 only, session 12: 15-17 s instead of 1.9 s per update), so there the update stays in fp32.
     bf16_autocast: bool = False
 
     def __post_init__(self):
