@@ -2,7 +2,8 @@
 
 Modules: robot (names, order, limits), config (frozen YAML configs), model (MjSpec assembly, ModelIndex), batch
 (BatchedSim, the trainer's physics), randomize (domain randomisation), physics (RobotSim, sim_node's core),
-render (offscreen video), node (sim_node), terrain + heightmap (terrains and heightmap sampling), rotations.
+render (offscreen video), pacing (sim_node's real-time pacing), node (sim_node), terrain + heightmap (terrains and
+heightmap sampling), rotations.
 
 Choices made where the issue is silent (each module's docstring has the details):
 - Model: our MJCF from Menagerie's parameters with primitive visual geoms; lean collision geoms (base box + head

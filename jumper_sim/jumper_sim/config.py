@@ -317,7 +317,8 @@ class SimTopics:
 class SimNodeConfig:
     """sim_node parameters (config/sim.yaml, `sim_node: ros__parameters:`; nested keys are dotted ROS names).
 
-    clock_mode: "realtime" paces sim time to the wall clock (times real_time_factor); "lockstep" runs as fast as
+    clock_mode: "realtime" paces sim time to the wall clock (times real_time_factor; after a stall it goes on at that
+    pace instead of catching up, so a slow machine shows a real-time factor below 1); "lockstep" runs as fast as
     it can and publishes /clock. With lockstep_period_s > 0 (the controller's period) it stops when the clock
     reaches the controller's next tick (last JointCommand stamp + period; unstamped: its arrival time) and waits
     for the command computed there (at most lockstep_timeout_s of wall time): a closed loop on use_sim_time then

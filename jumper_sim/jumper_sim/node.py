@@ -42,10 +42,12 @@ from std_srvs.srv import SetBool, Trigger  # noqa: E402
 from jumper_sim import robot  # noqa: E402
 from jumper_sim.config import ConfigError, SimNodeConfig, flatten, from_mapping, unflatten  # noqa: E402
 from jumper_sim.physics import CommandError, RobotSim, StartPose, Termination  # noqa: E402
+from jumper_sim.pacing import RealtimePacer  # noqa: E402
 
 NODE_NAME = "sim_node"
 # parameters rclpy declares by itself
 BUILTIN_PARAMETERS = {"use_sim_time", "start_type_description_service"}
+REALTIME_MAX_LAG_STEPS = 2  # realtime: physics steps the sim may fall behind the wall clock before it gives them up
 
 
 def _stamp(seconds: float) -> Time:
@@ -118,6 +120,9 @@ class SimNode(Node):
         self._last_termination = Termination.NONE
         self._lockstep = cfg.clock_mode == "lockstep" and cfg.lockstep_period_s > 0.0
         self._rtf = 0.0
+        # realtime: behind by more than REALTIME_MAX_LAG_STEPS physics steps, the sim gives the time up (pacing.py)
+        self._pacer = RealtimePacer(self.config.real_time_factor,
+                                    REALTIME_MAX_LAG_STEPS * self._dt / self.config.real_time_factor)
         self._viewer = self._video = None
         self.failed = False
         self._open_outputs()
@@ -314,6 +319,7 @@ class SimNode(Node):
         values = {"real_time_factor": f"{self._rtf:.3f}", "clock_mode": self.config.clock_mode,
                   "sim_time_s": f"{self._clock_s:.3f}", "terrain": self.core.kind, "level": str(self.core.level),
                   "episode_index": str(self.core.episode_index), "rejected_commands": str(rejected),
+                  "realtime_lag_resets": str(self._pacer.lag_resets),
                   "command_timeout_damping": str(self._damping).lower()}
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         msg = DiagnosticArray(status=[status])
@@ -322,8 +328,8 @@ class SimNode(Node):
 
     def _run(self) -> None:
         cfg = self.config
-        wall_start, clock_start = time.perf_counter(), self._clock_s
-        rtf_wall, rtf_clock = wall_start, self._clock_s
+        self._pacer.restart(time.perf_counter(), self._clock_s)
+        rtf_wall, rtf_clock = time.perf_counter(), self._clock_s
         rtf_windows = 0
         while self._running and rclpy.ok():
             with self._lock:
@@ -336,7 +342,7 @@ class SimNode(Node):
                     self._physics_step()
             if not runnable:
                 time.sleep(0.001)
-                wall_start, clock_start = time.perf_counter(), self._clock_s  # pacing restarts after a pause
+                self._pacer.restart(time.perf_counter(), self._clock_s)  # pacing restarts after a pause
                 continue
             now = time.perf_counter()
             if now - rtf_wall >= 1.0:
@@ -346,11 +352,12 @@ class SimNode(Node):
                 rtf_wall, rtf_clock = now, self._clock_s
                 rtf_windows += 1
                 if rtf_windows % 30 == 1:
-                    self.get_logger().info(f"sim time {self._clock_s:.1f} s, real-time factor {self._rtf:.2f}")
+                    self.get_logger().info(f"sim time {self._clock_s:.1f} s, real-time factor {self._rtf:.2f}, "
+                                           f"{self._pacer.lag_resets} stall(s) not caught up")
             if cfg.clock_mode == "realtime":
-                ahead = wall_start + (self._clock_s - clock_start) / cfg.real_time_factor - time.perf_counter()
-                if ahead > 0.0:
-                    time.sleep(ahead)
+                wait = self._pacer.wait_s(time.perf_counter(), self._clock_s)
+                if wait > 0.0:
+                    time.sleep(wait)
             elif self._must_wait:
                 self._wait_for_command()
 
