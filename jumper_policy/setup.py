@@ -1,4 +1,5 @@
-"""ament_python packaging of jumper_policy: the controller core, its ROS 2 node (controller) and replay tool."""
+"""ament_python packaging of jumper_policy: the controller core, its ROS 2 node (controller), recorder, replay and
+loop_timing tools."""
 
 import os
 import pathlib
@@ -43,13 +44,14 @@ setup(
     zip_safe=True,
     maintainer="JumpER maintainers",
     maintainer_email="jumper@example.com",
-    description="JumpER controller core, its ROS 2 node and an MCAP replay tool",
+    description="JumpER controller core, its ROS 2 node and MCAP recorder, replay and loop-timing tools",
     license="BSD-3-Clause",
     entry_points={
         "console_scripts": [
             "controller = jumper_policy.node:main",
             "replay = jumper_policy.replay:main",
             "recorder = jumper_policy.recorder:main",
+            "loop_timing = jumper_policy.loop_timing:main",
         ],
     },
 )

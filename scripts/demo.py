@@ -17,7 +17,6 @@ import json
 import math
 import os
 import signal
-import statistics
 import sys
 import threading
 import time
@@ -131,7 +130,6 @@ class Trace:
     episode_index: int = -1
     mode_now: int = -1
     tick_compute_us: list[float] = field(default_factory=list)
-    real_time_factor: list[float] = field(default_factory=list)  # sim_node's, once a wall second
 
 
 def _pitch_deg(qx: float, qy: float, qz: float, qw: float) -> float:
@@ -161,7 +159,6 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
     from geometry_msgs.msg import Twist
     from jumper_msgs.msg import ControllerStatus, EpisodeStatus
     from nav_msgs.msg import Odometry
-    from std_msgs.msg import Float64
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -198,12 +195,7 @@ def monitor(domain_id: int, trace: Trace, stop: threading.Event, ready: threadin
         if msg.mode == 2:
             trace.tick_compute_us.append(msg.tick_compute_us)
 
-    def on_rtf(msg: Float64) -> None:
-        if trace.sim_time > 0.0:  # not while paused before the start
-            trace.real_time_factor.append(msg.data)
-
     node.create_subscription(Odometry, "/odom", on_odom, qos_profile_sensor_data)
-    node.create_subscription(Float64, "/sim/real_time_factor", on_rtf, 10)
     node.create_subscription(EpisodeStatus, "/episode_status", on_episode, 10)
     node.create_subscription(ControllerStatus, "/controller_status", on_status, 10)
     from std_srvs.srv import SetBool
@@ -419,11 +411,9 @@ def main(argv=None) -> int:
         "termination_reason": trace.termination_reason,
         "final_distance_to_goal_m": None if math.isnan(trace.distance_to_goal) else round(trace.distance_to_goal, 3),
         "modes_seen": [MODE_NAMES.get(m, str(m)) for m in trace.mode], "safety_trips": trace.trips,
-        # below 1: the machine did not keep up and the sim ran slower (it does not catch up in bursts)
-        "real_time_factor_mean": (round(statistics.fmean(trace.real_time_factor), 3)
-                                  if trace.real_time_factor else None),
         "interrupted": interrupted.is_set(),
     }
+    summary["loop_timing"] = loop_timing_of(out / "demo.mcap")
     plot(trace, out / "demo.png", f"stage {stage} policy on {terrain} level {level}")
     if want_video and not interrupted.is_set():
         try:
@@ -441,6 +431,24 @@ def main(argv=None) -> int:
           + (f", {out / 'demo_frames.png'}" if (out / "demo_frames.png").exists() else "")
           + f", {out / 'summary.json'}, logs in {out / 'logs'}/")
     return 130 if interrupted.is_set() else 0
+
+
+def loop_timing_of(recording: Path) -> dict | str:
+    """The control loop's timing in the recording (jumper_policy.loop_timing), printed; or why there is none."""
+    from jumper_policy import loop_timing
+
+    try:
+        result = loop_timing.report(recording)
+    except loop_timing.TimingError as exc:
+        print(f"demo: no loop timing ({exc})", file=sys.stderr)
+        return f"none: {exc}"
+    # a real-time factor below 1: the machine did not keep up and the sim ran slower (sim_node never catches up in
+    # bursts); periods far off the policy's and old commands are what the policy meets beyond its training
+    print(result.table())
+    return {"real_time_factor": round(result.real_time_factor, 3),
+            "period_off_fraction": round(result.period_off_fraction, 3),
+            "period_ms": {k: round(v, 1) for k, v in result.period_ms.items()},
+            "command_age_ms": {k: round(v, 1) for k, v in result.command_age_ms.items()}}
 
 
 def frames_strip(gif: Path, path: Path, n: int = 6, width: int = 320) -> None:

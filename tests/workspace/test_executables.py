@@ -22,6 +22,8 @@ EXECUTABLES = [
     ("jumper_sim", "sim_node", "jumper_sim.node:main"),
     ("jumper_policy", "controller", "jumper_policy.node:main"),
     ("jumper_policy", "replay", "jumper_policy.replay:main"),
+    ("jumper_policy", "recorder", "jumper_policy.recorder:main"),
+    ("jumper_policy", "loop_timing", "jumper_policy.loop_timing:main"),
 ]
 
 
