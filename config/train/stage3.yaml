@@ -70,7 +70,12 @@ env:
                               stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]],
                               entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
-  commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5]}
+  # goal_offset_x_m (session 13, from iteration ~11100): the goal region moves 0-2 m past the course's strip per
+  # episode (over the strip and the next tile's start platform). With the goal fixed at the strip's centre, 10604
+  # keyed its stop to the layout: moved 1 / 2 m further (eval, level 5, 50 episodes) it crossed every gap and fell
+  # near the goal, success 98 % -> 12 / 0 %; a goal sent on /goal_pose can be anywhere
+  commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5],
+             goal_offset_x_m: [0.0, 2.0]}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
   # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four
   # of every five iterations held guide steps only (stage-1 run of session 2, iterations 0-240).

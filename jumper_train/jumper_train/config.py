@@ -59,6 +59,9 @@ class CommandConfig:
     resample_s: float = 10.0
     goal_speed_mps: float = 0.5          # v_cmd of the goal reward; also the speed of the guide's velocity command
     heading_gain: float = 1.0            # guide's yaw-rate command = gain * yaw error to the goal (goal mode)
+    # goal mode: per episode the goal region moves U(lo, hi) m along +x from the course's goal strip (kept on the
+    # playground), so that the goal's distance no longer tells where the gaps are; (0, 0): the strip itself
+    goal_offset_x_m: tuple[float, float] = (0.0, 0.0)
     # heading control (velocity mode, IsaacLab's heading command): each resample draws a world heading from
     # heading_rad, and every step the yaw-rate command is clip(heading_stiffness * heading error, ang_vel_z_radps)
     heading_control: bool = False
@@ -72,7 +75,7 @@ class CommandConfig:
             raise ConfigError("commands.zero_fraction must be in [0, 1]")
         if self.heading_stiffness <= 0:
             raise ConfigError(f"commands.heading_stiffness must be > 0, got {self.heading_stiffness}")
-        for name in ("lin_vel_x_mps", "lin_vel_y_mps", "ang_vel_z_radps", "heading_rad"):
+        for name in ("lin_vel_x_mps", "lin_vel_y_mps", "ang_vel_z_radps", "heading_rad", "goal_offset_x_m"):
             lo, hi = getattr(self, name)
             if lo > hi:
                 raise ConfigError(f"commands.{name}: low {lo} > high {hi}")

@@ -325,6 +325,34 @@ def test_leaving_the_goal_strip_restarts_the_hold(repo_root, small_config):
     assert env.goal_steps[0] == 0 and not result.done[0]
 
 
+def test_goal_offset_moves_the_goal_region_past_the_strip_within_the_playground(repo_root, small_config):
+    """commands.goal_offset_x_m: each episode's goal region is the course's strip moved U(lo, hi) along +x, cut
+    at the playground's far edge; the reward's start distance follows it. (0, 0) leaves the strip's centre."""
+    cfg = small_config(repo_root, 3, n_envs=64)
+    assert cfg.env.commands.goal_offset_x_m == (0.0, 2.0)  # stage3.yaml
+    env = JumperEnv(cfg.env, 3, seed=0)
+    env.reset()
+    pg = env.playground
+    row, col = env._tiles(np.arange(env.n))
+    strip_xy, half = pg.goals_for(row, col)
+    offset = env.goal_w[:, 0] - strip_xy[:, 0]
+    np.testing.assert_allclose(env.goal_w[:, 1], strip_xy[:, 1])
+    np.testing.assert_allclose(env.goal_half, half)
+    room = pg.n_levels * pg.tile_size_xy_m[0] - (strip_xy[:, 0] + half[:, 0])
+    assert np.all(offset >= 0.0) and np.all(offset <= np.minimum(2.0, room) + 1e-9)
+    assert offset.std() > 0.3  # drawn per env, not one shift for all
+    start = env.origin_w[:, :2]
+    np.testing.assert_allclose(env.goal_start_dist, np.linalg.norm(env.goal_w - start, axis=1))
+    # at the last level the region may not leave the playground
+    last = np.full(env.n, pg.n_levels - 1)
+    moved, _ = env._offset_goals(*pg.goals_for(last, col))
+    assert np.all(moved[:, 0] + half[:, 0] <= pg.n_levels * pg.tile_size_xy_m[0] + 1e-9)
+    fixed = JumperEnv(dataclasses.replace(cfg.env, commands=dataclasses.replace(
+        cfg.env.commands, goal_offset_x_m=(0.0, 0.0))), 3, seed=0)
+    fixed.reset()
+    np.testing.assert_allclose(fixed.goal_w, fixed.playground.goals_for(*fixed._tiles(np.arange(fixed.n)))[0])
+
+
 def test_the_trainers_randomisation_is_jumper_sims_with_its_ranges():
     from jumper_sim.randomize import RandomizationRanges
     from jumper_train.config import RandomizationConfig

@@ -213,7 +213,9 @@ def test_endings_count_the_terminations_and_name_an_illegal_contacts_bodies():
 
 def test_the_paper_ramps_eval_config_is_stage3s_without_our_ramps(repo_root):
     """eval/paper/stage3_paper_ramps_hold.yaml (the paper rows of the card) is config/train/stage3.yaml with the
-    paper's Table IV levels: only the trench ramps and the stones' ramps are dropped."""
+    paper's Table IV levels: only the trench ramps and the stones' ramps are dropped. And the goal offset: the rows
+    of the shipped 10604 were measured with the goal at the strip's centre, before stage3.yaml moved it per episode
+    (session 13); a re-shipped policy's paper rows come with a file that has it."""
     import dataclasses
 
     from jumper_train.config import load_train_config
@@ -225,5 +227,7 @@ def test_the_paper_ramps_eval_config_is_stage3s_without_our_ramps(repo_root):
     mine["stones"] = {"start_platform_m": mine["stones"]["start_platform_m"]}
     assert paper.env.terrain.params == mine
     same_terrain = dataclasses.replace(ours.env.terrain, params=paper.env.terrain.params)
-    assert paper.env == dataclasses.replace(ours.env, terrain=same_terrain)
+    assert paper.env.commands.goal_offset_x_m == (0.0, 0.0)
+    fixed_goal = dataclasses.replace(ours.env.commands, goal_offset_x_m=(0.0, 0.0))
+    assert paper.env == dataclasses.replace(ours.env, terrain=same_terrain, commands=fixed_goal)
     assert paper.ppo == ours.ppo and paper.network == ours.network
