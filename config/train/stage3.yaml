@@ -70,10 +70,11 @@ env:
                               stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]],
                               entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]}}}
   curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
-  # goal_offset_x_m (session 13, from iteration ~11100): the goal region moves 0-2 m past the course's strip per
-  # episode (over the strip and the next tile's start platform). With the goal fixed at the strip's centre, 10604
-  # keyed its stop to the layout: moved 1 / 2 m further (eval, level 5, 50 episodes) it crossed every gap and fell
-  # near the goal, success 98 % -> 12 / 0 %; a goal sent on /goal_pose can be anywhere
+  # goal_offset_x_m (session 13, from iteration 11145): the goal region moves 0-2 m past the course's strip per
+  # episode (over the strip and the next tile's start platform). With the goal always at the strip's centre, 10604
+  # reached a goal moved D = 0 / 1 / 2 / 3 / 4 m further in 98 / 97 / 93 / 65 / 8 % (eval --goal-offset-m, level
+  # 5, 100 episodes; at 4 m most toppled early): its goal distance was one number. A goal on /goal_pose can be
+  # anywhere.
   commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5],
              goal_offset_x_m: [0.0, 2.0]}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With

@@ -135,7 +135,7 @@ def cmd_eval(args) -> int:
     results = []
     for level in levels:
         result = evaluate(args.policy, terrain=args.terrain, level=level, episodes=args.episodes,
-                          config=args.config, seed=args.seed, n_envs=args.envs)
+                          config=args.config, seed=args.seed, n_envs=args.envs, goal_offset_m=args.goal_offset_m)
         json_path, md_path = write_report(result, args.out)
         results.append(result)
         print(md_path.read_text())
@@ -238,6 +238,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", type=pathlib.Path, help="stage YAML (default: the policy's stage)")
     p.add_argument("--envs", type=int, default=None, help="parallel envs (default: --episodes)")
     p.add_argument("--seed", type=int, default=10_000, help="held-out seed (training uses small seeds)")
+    p.add_argument("--goal-offset-m", type=float, default=None,
+                   help="goal policies: the goal this far past the centre of the course's goal strip (default: at "
+                        "it); the next level's tile is built too, so levels up to 8")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"), help="report directory")
     p.add_argument("--video", action="store_true",
                    help="also write a GIF of one episode on the evaluated terrain at the last level")

@@ -39,6 +39,8 @@ import numpy as np
 
 from jumper_policy.contract import read_from_onnx
 
+from jumper_sim.terrain import N_LEVELS
+
 from .config import load_train_config
 
 METRICS = ("R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")
@@ -66,21 +68,36 @@ def terrain_kinds(terrain: str) -> tuple[str, ...]:
     return () if terrain == "flat" or terrain in FLAT_TASKS else (terrain,)
 
 
-def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, n_threads: int | None = None) -> Any:
+def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, n_threads: int | None = None,
+                    goal_offset_m: float | None = None) -> Any:
     """A stage's EnvConfig narrowed to one evaluated task: its terrain kind alone (T1/T2: the plane) at one fixed
-    level, its commands (task_commands), a held-out terrain seed, no curriculum, every env starting at step 0."""
+    level, its commands (task_commands), a held-out terrain seed, no curriculum, every env starting at step 0.
+
+    Goals: at the centre of the course's goal strip (the training's commands.goal_offset_x_m is not drawn), or with
+    goal_offset_m that far past it in every episode; the playground then has the next level's tile as well, so
+    that the goal region has ground under it (levels 0..N_LEVELS - 2)."""
     kinds = terrain_kinds(terrain)
+    offset = 0.0 if goal_offset_m is None else float(goal_offset_m)
+    if not (math.isfinite(offset) and offset >= 0.0):
+        raise ValueError(f"--goal-offset-m must be >= 0 (past the strip along the course), got {goal_offset_m}")
+    n_levels = level + 1 if goal_offset_m is None else level + 2
+    if n_levels > N_LEVELS:
+        raise ValueError(f"--goal-offset-m needs the tile after the evaluated one: level must be <= {N_LEVELS - 2}")
+    commands = task_commands(env.commands, terrain)
+    if commands.type == "goal":
+        commands = dataclasses.replace(commands, goal_offset_x_m=(offset, offset))
     return dataclasses.replace(
         env, n_envs=n_envs, n_threads=env.n_threads if n_threads is None else n_threads,
-        commands=task_commands(env.commands, terrain),
+        commands=commands,
         terrain=dataclasses.replace(env.terrain, kinds=kinds, seed=seed, kind_weights=(),
                                     stones_2d=env.terrain.stones_2d and kinds == ("T6_stones",)),
-        curriculum=dataclasses.replace(env.curriculum, enabled=False, n_levels=level + 1, init_max_level=0),
+        curriculum=dataclasses.replace(env.curriculum, enabled=False, n_levels=n_levels, init_max_level=0),
         init=dataclasses.replace(env.init, random_initial_episode_step=False))
 
 
 def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, episodes: int = 20,
-             config: str | pathlib.Path | None = None, seed: int = 10_000, n_envs: int | None = None) -> dict[str, Any]:
+             config: str | pathlib.Path | None = None, seed: int = 10_000, n_envs: int | None = None,
+             goal_offset_m: float | None = None) -> dict[str, Any]:
     import onnxruntime as ort
 
     from .env import JumperEnv
@@ -95,7 +112,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         raise ValueError(f"--level must be in 0..9, got {level}")
     # T1/T2 are flat ground: the trainer's plane (stage 1 trains on it); every task with its own commands
     kinds = terrain_kinds(terrain)
-    env_cfg = task_env_config(cfg.env, terrain, level, seed, episodes if n_envs is None else max(n_envs, episodes))
+    env_cfg = task_env_config(cfg.env, terrain, level, seed, episodes if n_envs is None else max(n_envs, episodes),
+                              goal_offset_m=goal_offset_m)
     env = JumperEnv(env_cfg, contract.stage, seed)
     mismatch = [f for f in ("observation_terms", "action_scale", "action_offset", "kp", "kd", "control_period_s",
                             "height_grid_body", "height_grid_foot", "command_type")
@@ -134,6 +152,7 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         "policy": str(policy), "stage": contract.stage, "terrain": terrain, "level": level, "seed": seed,
         # which config built the terrain, and what its tile at this level is (a level means what the config says)
         "config": _display_path(config_path),
+        "goal_offset_m": goal_offset_m,  # None: the goal strip's centre
         "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {},
         "episodes": len(records), "metrics": summary,
         "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},
@@ -235,6 +254,8 @@ def markdown(result: dict[str, Any]) -> str:
            + f" | {result['level']} | {result['success_pct']['mean']:.0f}% |")
     # reports written before the config was recorded have neither key
     source = f", config `{result['config']}`" if result.get("config") else ""
+    if result.get("goal_offset_m") is not None:
+        source += f", the goal {result['goal_offset_m']:g} m past the strip's centre"
     tile = result.get("tile_features") or {}
     tile_line = f"Tile at this level: {tile_words(tile)}\n\n" if tile else ""
     ends = result.get("ended_by")  # reports written before the endings were recorded have none
@@ -253,6 +274,8 @@ def write_report(result: dict[str, Any], out_dir: str | pathlib.Path) -> tuple[p
     config = result.get("config")
     if config and config != f"config/train/stage{result['stage']}.yaml":
         name += f"_{pathlib.Path(config).stem}"  # another config's level is another terrain: its own file
+    if result.get("goal_offset_m") is not None:
+        name += f"_goal{result['goal_offset_m']:+g}m"
     json_path = out / f"{name}.json"
     md_path = out / f"{name}.md"
     json_path.write_text(json.dumps(result, indent=1, default=lambda x: None if isinstance(x, float)

@@ -231,3 +231,32 @@ def test_the_paper_ramps_eval_config_is_stage3s_without_our_ramps(repo_root):
     fixed_goal = dataclasses.replace(ours.env.commands, goal_offset_x_m=(0.0, 0.0))
     assert paper.env == dataclasses.replace(ours.env, terrain=same_terrain, commands=fixed_goal)
     assert paper.ppo == ours.ppo and paper.network == ours.network
+
+
+def test_eval_goals_sit_at_the_strip_unless_an_offset_is_asked_for(repo_root, small_config):
+    """Training draws the goal 0-2 m past the strip (stage3.yaml); eval puts it at the strip's centre, or exactly
+    --goal-offset-m past it with the next level's tile built, so that the goal region has ground under it."""
+    import numpy as np
+
+    from jumper_train.env import JumperEnv
+    from jumper_train.eval import markdown, task_env_config
+
+    cfg = small_config(repo_root, 3, n_envs=4).env
+    for offset, rows in ((None, 6), (1.5, 7)):
+        env = JumperEnv(task_env_config(cfg, "T5_gap", 5, 10_000, 4, goal_offset_m=offset), 3, seed=0)
+        env.curriculum.levels[:] = 5
+        env.reset()
+        assert env.playground.n_levels == rows
+        strip, half = env.playground.goals_for(np.full(4, 5), np.zeros(4, dtype=np.int64))
+        np.testing.assert_allclose(env.goal_w[:, 0] - strip[:, 0], 0.0 if offset is None else offset)
+        # the moved region ends on the next tile's start platform, inside the playground
+        assert np.all(env.goal_w[:, 0] + half[:, 0] <= rows * env.playground.tile_size_xy_m[0])
+    with pytest.raises(ValueError, match="level must be <= 8"):
+        task_env_config(cfg, "T5_gap", 9, 10_000, 4, goal_offset_m=1.0)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        task_env_config(cfg, "T5_gap", 5, 10_000, 4, goal_offset_m=-1.0)
+    result = {"policy": "p.onnx", "stage": 3, "terrain": "T5_gap", "level": 5, "seed": 1, "episodes": 1,
+              "config": "config/train/stage3.yaml", "goal_offset_m": 1.5, "mean_episode_length_s": 1.0,
+              "success_pct": {"mean": 0.0, "std": 0.0}, "metrics": {k: None for k in (
+                  "R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")}}
+    assert "the goal 1.5 m past the strip's centre" in markdown(result)
