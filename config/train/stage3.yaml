@@ -22,7 +22,11 @@ env:
   observation:
     - {name: base_ang_vel, scale: 0.25}
     - {name: projected_gravity}
-    - {name: goal_command}
+    # max_distance_m (session 13, from iteration ~11290): a goal further away is seen 10 m ahead along its
+    # direction, the farthest the training's goals are (8 m + goal_offset_x_m up to 2 m); further goals from
+    # /goal_pose are then in what the policy knows (jumper_policy/observations.py: 10604 without it held a goal
+    # 12 m away in 8 % of the episodes, with it seen at 8.5 m in 77 %)
+    - {name: goal_command, params: {max_distance_m: 10.0}}
     - {name: joint_pos_rel}
     - {name: joint_vel, scale: 0.05}
     - {name: last_action}

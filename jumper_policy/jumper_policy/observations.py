@@ -98,9 +98,21 @@ for _name, _field, _size in (
     ("base_ang_vel", "base_ang_vel_b", 3),
     ("base_lin_vel", "base_lin_vel_b", 3),
     ("velocity_command", "velocity_command", 3),
-    ("goal_command", "goal_b", 3),
 ):
     register_term(_name, _field, (lambda s: lambda ctx: s)(_size))(_identity)
+
+
+@register_term("goal_command", "goal_b", lambda ctx: 3, params={"max_distance_m": 0.0})
+def _goal_command(g: np.ndarray, ctx: TermContext, params: Mapping[str, float]) -> np.ndarray:
+    """dx, dy (yaw frame), distance. max_distance_m > 0: a goal further away is seen at that distance along its
+    direction, a point ahead that moves with the robot until the goal itself is nearer. A goal policy trained on
+    goals at most about that far; further ones (an operator's /goal_pose) are then in what it knows: the stage-3
+    policy of iteration 10604, trained on 8 m, held a goal 12 m away in 8 % of the episodes, and 77 % with the goal
+    seen at 8.5 m (eval, T5 level 5, 100 episodes)."""
+    limit = params["max_distance_m"]
+    if limit <= 0.0:
+        return g
+    return g * np.minimum(1.0, limit / np.maximum(g[:, 2:3], 1e-9))
 
 register_term("joint_vel", "joint_vel", lambda ctx: ctx.n_joints)(_identity)
 register_term("last_action", "last_action", lambda ctx: ctx.n_joints)(_identity)

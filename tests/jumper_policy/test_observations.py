@@ -84,6 +84,19 @@ def test_heightmap_term_offset_and_clip(contract):
     assert np.allclose(obs, [[-0.2, 1.0]])
 
 
+def test_goal_command_is_seen_at_most_max_distance_m_away_along_its_direction(contract):
+    goals = np.array([[3.0, 4.0, 5.0], [6.0, 8.0, 10.0], [0.0, -20.0, 20.0], [0.0, 0.0, 0.0]])
+    plain = build_observation([ObservationTerm("goal_command", 3)], ObservationInputs(goal_b=goals),
+                              contract.default_joint_pos)
+    assert np.allclose(plain, goals)  # the default: as it is
+    term = ObservationTerm("goal_command", 3, params=(("max_distance_m", 8.0),))
+    obs = build_observation([term], ObservationInputs(goal_b=goals), contract.default_joint_pos)
+    # nearer than 8 m: unchanged; further: 8 m along the same direction (dx, dy scaled with the distance)
+    assert np.allclose(obs, [[3.0, 4.0, 5.0], [4.8, 6.4, 8.0], [0.0, -8.0, 8.0], [0.0, 0.0, 0.0]])
+    single = ObservationBuilder([term], contract.default_joint_pos).build(ObservationInputs.single(goal_b=goals[1]))
+    assert np.allclose(single, [[4.8, 6.4, 8.0]])
+
+
 def test_batch_equals_single(contract):
     rng = np.random.default_rng(2)
     batch = _random_inputs(rng, 5, contract)

@@ -211,25 +211,25 @@ def test_endings_count_the_terminations_and_name_an_illegal_contacts_bodies():
     assert endings_words({"goal_reached": 3, "?": 1}) == "goal_reached 3, ? 1"
 
 
-def test_the_paper_ramps_eval_config_is_stage3s_without_our_ramps(repo_root):
-    """eval/paper/stage3_paper_ramps_hold.yaml (the paper rows of the card) is config/train/stage3.yaml with the
-    paper's Table IV levels: only the trench ramps and the stones' ramps are dropped. And the goal offset: the rows
-    of the shipped 10604 were measured with the goal at the strip's centre, before stage3.yaml moved it per episode
-    (session 13); a re-shipped policy's paper rows come with a file that has it."""
+def test_the_paper_ramps_eval_config_is_the_shipped_policys_without_our_ramps(repo_root):
+    """eval/paper/stage3_paper_ramps_hold.yaml (the paper rows of the card) is the config the shipped stage-3
+    checkpoint trained under with the paper's Table IV levels: only the trench ramps and the stones' ramps are
+    dropped. (config/train/stage3.yaml goes on ahead of the shipped policy while training continues.)"""
     import dataclasses
 
-    from jumper_train.config import load_train_config
+    import torch
 
-    ours = load_train_config(repo_root / "config/train/stage3.yaml")
+    from jumper_train.config import load_train_config, train_config_from_dict
+
+    ckpt = torch.load(repo_root / "models/policies/stage3/checkpoint.pt", map_location="cpu", weights_only=False)
+    ours = train_config_from_dict(ckpt["config"])
     paper = load_train_config(repo_root / "models/policies/stage3/eval/paper/stage3_paper_ramps_hold.yaml")
     mine = dict(ours.env.terrain.params)
     mine["gap"] = {"start_platform_m": mine["gap"]["start_platform_m"]}
     mine["stones"] = {"start_platform_m": mine["stones"]["start_platform_m"]}
     assert paper.env.terrain.params == mine
     same_terrain = dataclasses.replace(ours.env.terrain, params=paper.env.terrain.params)
-    assert paper.env.commands.goal_offset_x_m == (0.0, 0.0)
-    fixed_goal = dataclasses.replace(ours.env.commands, goal_offset_x_m=(0.0, 0.0))
-    assert paper.env == dataclasses.replace(ours.env, terrain=same_terrain, commands=fixed_goal)
+    assert paper.env == dataclasses.replace(ours.env, terrain=same_terrain)
     assert paper.ppo == ours.ppo and paper.network == ours.network
 
 
