@@ -115,9 +115,21 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     env_cfg = task_env_config(cfg.env, terrain, level, seed, episodes if n_envs is None else max(n_envs, episodes),
                               goal_offset_m=goal_offset_m)
     env = JumperEnv(env_cfg, contract.stage, seed)
-    mismatch = [f for f in ("observation_terms", "action_scale", "action_offset", "kp", "kd", "control_period_s",
-                            "height_grid_body", "height_grid_foot", "command_type")
-                if getattr(env.contract, f) != getattr(contract, f)]
+    config_label = _display_path(config_path)
+    mismatch = _contract_mismatch(env.contract, contract)
+    card = policy.parent / "card.json"
+    if mismatch and config is None and card.is_file():
+        # a shipped policy whose stage config has moved on (training goes on with new terms): its card holds the
+        # config it trained under
+        from .config import train_config_from_dict
+
+        own = train_config_from_dict(json.loads(card.read_text())["config"])
+        own_env = JumperEnv(task_env_config(own.env, terrain, level, seed, env_cfg.n_envs,
+                                            goal_offset_m=goal_offset_m), contract.stage, seed)
+        if not _contract_mismatch(own_env.contract, contract):
+            print(f"eval: {_display_path(config_path)} has moved on from {policy} ({', '.join(mismatch)} differ): "
+                  f"evaluating under the config in {_display_path(card)}", flush=True)
+            env, config_label, mismatch = own_env, _display_path(card), []
     if mismatch:
         raise ValueError(f"{policy} does not match the stage-{contract.stage} config ({config or 'default'}): "
                          f"{', '.join(mismatch)} differ")
@@ -151,7 +163,7 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     return {
         "policy": str(policy), "stage": contract.stage, "terrain": terrain, "level": level, "seed": seed,
         # which config built the terrain, and what its tile at this level is (a level means what the config says)
-        "config": _display_path(config_path),
+        "config": config_label,
         "goal_offset_m": goal_offset_m,  # None: the goal strip's centre
         "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {},
         "episodes": len(records), "metrics": summary,
@@ -183,6 +195,13 @@ def endings_words(counts: dict[str, int]) -> str:
 def tile_words(features: dict[str, float]) -> str:
     """A tile's realised features as 'gap_m 0.1, n_gaps 4, ...'."""
     return ", ".join(f"{k} {v:g}" for k, v in features.items())
+
+
+def _contract_mismatch(env_contract: Any, policy_contract: Any) -> list[str]:
+    """The contract fields that make a policy's observations or actions mean something else in this env."""
+    return [f for f in ("observation_terms", "action_scale", "action_offset", "kp", "kd", "control_period_s",
+                        "height_grid_body", "height_grid_foot", "command_type")
+            if getattr(env_contract, f) != getattr(policy_contract, f)]
 
 
 def _display_path(path: pathlib.Path) -> str:

@@ -260,3 +260,24 @@ def test_eval_goals_sit_at_the_strip_unless_an_offset_is_asked_for(repo_root, sm
               "success_pct": {"mean": 0.0, "std": 0.0}, "metrics": {k: None for k in (
                   "R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")}}
     assert "the goal 1.5 m past the strip's centre" in markdown(result)
+
+
+def test_a_shipped_policy_is_evaluated_under_its_cards_config_once_the_stage_config_moved_on(repo_root, tmp_path,
+                                                                                               capsys):
+    """stage3.yaml trains on with a goal_command parameter the shipped policy's contract does not have: eval then
+    takes the config from the card beside the policy (and says so); without a card it refuses, naming the field."""
+    import shutil
+
+    from jumper_train.eval import evaluate, write_report
+
+    shipped = repo_root / "models/policies/stage3"
+    r = evaluate(shipped / "policy.onnx", terrain="T5_gap", level=5, episodes=1, seed=3)
+    assert r["config"] == "models/policies/stage3/card.json"
+    assert "has moved on" in capsys.readouterr().out
+    json_path, _ = write_report(r, tmp_path)
+    assert json_path.name == "eval_stage3_T5_gap_L5_card.json"
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    shutil.copy(shipped / "policy.onnx", bare / "policy.onnx")
+    with pytest.raises(ValueError, match="observation_terms differ"):
+        evaluate(bare / "policy.onnx", terrain="T5_gap", level=5, episodes=1, seed=3)
