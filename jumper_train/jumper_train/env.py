@@ -288,19 +288,19 @@ class JumperEnv:
             self.history.reset()
         return self._observe()
 
-    def _offset_goals(self, goal_xy: np.ndarray, goal_half: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """commands.goal_offset_x_m: the goal regions moved along +x, at most to the playground's far edge (at the
-        last level there is no next tile's start platform to stop on). Drawn only when configured: other runs
-        keep their random stream."""
+    def _offset_goals(self, goal_xy: np.ndarray, goal_half: np.ndarray) -> np.ndarray:
+        """commands.goal_offset_x_m: the goal centres moved along +x, the regions at most to the playground's far
+        edge (at the last level there is no next tile's start platform to stop on). Drawn only when configured:
+        other runs keep their random stream."""
         lo, hi = self.cfg.commands.goal_offset_x_m
         if self.cfg.commands.type != "goal" or (lo == 0.0 and hi == 0.0):
-            return goal_xy, goal_half
+            return goal_xy
         offset = self.rng.uniform(lo, hi, size=goal_xy.shape[0])
         far_edge_x = self.playground.n_levels * self.playground.tile_size_xy_m[0]
         room = far_edge_x - (goal_xy[:, 0] + goal_half[:, 0])
         moved = goal_xy.copy()
         moved[:, 0] += np.where(np.all(goal_half > 0.0, axis=1), np.minimum(offset, room), 0.0)
-        return moved, goal_half
+        return moved
 
     def _reset_envs(self, ids: np.ndarray) -> None:
         if ids.size == 0:
@@ -310,7 +310,8 @@ class JumperEnv:
         if self.playground is not None:
             row, col = self._tiles(ids)
             xy = self.playground.origins_for(row, col)
-            goal_xy, goal_half = self._offset_goals(*self.playground.goals_for(row, col))
+            goal_xy, goal_half = self.playground.goals_for(row, col)
+            goal_xy = self._offset_goals(goal_xy, goal_half)
         else:
             xy = np.zeros((k, 2))
             goal_xy, goal_half = np.zeros((k, 2)), np.zeros((k, 2))

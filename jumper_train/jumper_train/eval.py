@@ -38,7 +38,6 @@ from typing import Any
 import numpy as np
 
 from jumper_policy.contract import read_from_onnx
-
 from jumper_sim.terrain import N_LEVELS
 
 from .config import load_train_config

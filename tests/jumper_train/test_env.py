@@ -345,7 +345,7 @@ def test_goal_offset_moves_the_goal_region_past_the_strip_within_the_playground(
     np.testing.assert_allclose(env.goal_start_dist, np.linalg.norm(env.goal_w - start, axis=1))
     # at the last level the region may not leave the playground
     last = np.full(env.n, pg.n_levels - 1)
-    moved, _ = env._offset_goals(*pg.goals_for(last, col))
+    moved = env._offset_goals(*pg.goals_for(last, col))
     assert np.all(moved[:, 0] + half[:, 0] <= pg.n_levels * pg.tile_size_xy_m[0] + 1e-9)
     fixed = JumperEnv(dataclasses.replace(cfg.env, commands=dataclasses.replace(
         cfg.env.commands, goal_offset_x_m=(0.0, 0.0))), 3, seed=0)
