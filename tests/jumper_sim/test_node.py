@@ -349,6 +349,10 @@ def test_lockstep_period_waits_for_each_command(launcher, probe):
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
                                                             "lockstep_timeout_s": 30.0, "command_timeout_s": 10.0})
     _wait(lambda: probe.clock() > 0.5, 20.0, "free running before the first command", launcher)
+    # the probe hears /clock once it matched the sim's publisher; the other direction may still be discovering,
+    # and a first command lost to it lets the sim run on free
+    _wait(lambda: probe.cmd_pub.get_subscription_count() > 0, 20.0, "sim_node subscribed to /joint_command",
+          launcher)
     held = []
     for _ in range(4):
         probe.command()
