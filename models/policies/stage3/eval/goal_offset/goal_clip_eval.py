@@ -9,18 +9,17 @@ Session 13: D 4, R 8.5: 77 % (8 % without the cut); D 3, R 8.5: 90 % (65 %).
 """
 import sys
 
-import numpy as np
-
+from jumper_policy.observations import TERMS
 from jumper_train import env as envmod
 from jumper_train import eval as ev
 
 offset_m, limit_m = float(sys.argv[1]), float(sys.argv[2])
 goal_b = envmod.JumperEnv._goal_b
+cut = TERMS["goal_command"].compute  # the term itself, with the parameter 10604's contract lacks
 
 
 def goal_b_cut(self, yaw):
-    g = goal_b(self, yaw)
-    return g * np.minimum(1.0, limit_m / np.maximum(g[:, 2], 1e-9))[:, None]
+    return cut(goal_b(self, yaw), None, {"max_distance_m": limit_m})
 
 
 envmod.JumperEnv._goal_b = goal_b_cut
