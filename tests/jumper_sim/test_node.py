@@ -349,10 +349,19 @@ def test_lockstep_period_waits_for_each_command(launcher, probe):
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
                                                             "lockstep_timeout_s": 30.0, "command_timeout_s": 10.0})
     _wait(lambda: probe.clock() > 0.5, 20.0, "free running before the first command", launcher)
-    # the probe hears /clock once it matched the sim's publisher; the other direction may still be discovering,
-    # and a first command lost to it lets the sim run on free
-    _wait(lambda: probe.cmd_pub.get_subscription_count() > 0, 20.0, "sim_node subscribed to /joint_command",
-          launcher)
+    # until sim_node has heard a first command it runs free. That command can be lost even once the probe's
+    # publisher counts the subscription (the sim's reader may not have matched the probe's writer yet), or be taken
+    # late by a loaded executor; so commands go out until the clock holds, then the measured ones follow
+    deadline = time.monotonic() + 30.0
+    while True:
+        probe.command()
+        time.sleep(0.5)
+        before = probe.clock()
+        time.sleep(0.3)
+        if probe.clock() == before:
+            break
+        assert time.monotonic() < deadline, "the sim never held after a command: lockstep did not engage"
+        launcher.check_alive()
     held = []
     for _ in range(4):
         probe.command()
