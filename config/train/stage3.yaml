@@ -116,7 +116,11 @@ env:
     # "penalties for ground contacts involving more than one foot" (Sec. III-B): also during the grace period
     - {name: non_stance_contact_count, weight: -0.25}
     - {name: stumble, weight: -1.0}
-    - {name: feet_edge, weight: -1.0}
+    # threshold 2 cm (session 14, from iteration 11962), not the term's default 5 cm: the easy levels' trenches and
+    # the floor under level-0 stones are 5 cm deep, so a foot on the edge of a 5 cm slit never counted. On T6 level
+    # 0 (11880, 24 episodes, 15 falls), in each of the 3 falls traced the stance foot landed in the 5 cm slits
+    # between stones just before, hopping 10-15 cm at a time over 55 cm stones; the term took -0.16 of an episode's return (goal_velocity +11.7)
+    - {name: feet_edge, weight: -1.0, params: {threshold_m: 0.02}}
   terminations:
     - {name: bad_orientation, params: {min_up_z: -0.25}}
     # The paper's rule (Sec. III-B): any contact "except for the single designated leg" ends the episode, so the
