@@ -11,7 +11,7 @@ sim_node:
     clock_mode: realtime         # realtime (paced to the wall clock) | lockstep (as fast as possible, /clock)
     real_time_factor: 1.0        # realtime: sim seconds per wall second
     lockstep_period_s: 0.0       # lockstep: > 0 waits for a new JointCommand after each period of sim time ...
-    lockstep_timeout_s: 1.0      # ... at most this long (wall s), then runs on
+    lockstep_timeout_s: 1.0      # ... at most this long (wall s), then runs on (also before the first command)
     start_paused: false
     step_count: 10               # physics steps per call of the step service (while paused)
     command_timeout_s: 0.1       # s of sim time without a JointCommand -> damping (kp 0, sim.damping_kd)

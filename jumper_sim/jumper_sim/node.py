@@ -112,7 +112,9 @@ class SimNode(Node):
         self._last_command_clock: float | None = None
         self._command_seq = 0
         self._boundary_seq = 0
-        self._next_tick_s = 0.0  # lockstep: sim time of the controller's next tick (last command stamp + period)
+        # lockstep: sim time of the controller's next tick (last command stamp + period); before the first command,
+        # the first period boundary
+        self._next_tick_s = cfg.lockstep_period_s
         self._must_wait = False
         self._damping = False
         self._reject_log = _Throttle()
@@ -385,9 +387,10 @@ class SimNode(Node):
         self._step_index += 1
         k = self._step_index
         stamp = _stamp(self._clock_s)
-        if (self._lockstep and self._last_command_clock is not None
-                and self._clock_s >= self._next_tick_s - 1e-9):
-            # marked before /clock goes out: a fast controller's answer must count even if it beats the wait
+        if self._lockstep and self._clock_s >= self._next_tick_s - 1e-9:
+            # marked before /clock goes out: a fast controller's answer must count even if it beats the wait. Also
+            # before the first command (and after a reset): a controller still starting, or one slow to answer
+            # from the new episode's state, finds the sim where it left it instead of seconds of sim time on
             self._boundary_seq = self._command_seq
             self._must_wait = True
         publish_joints = k % self._every["joint_state"] == 0

@@ -344,23 +344,39 @@ def test_episode_status_says_why_the_episode_ended(launcher, probe):
     assert all(m.termination_reason == "" for m in probe.take("/episode_status") if not m.termination)
 
 
+def test_lockstep_period_waits_for_the_first_command_too(launcher, probe):
+    """Before any command the sim stops at each period boundary for at most lockstep_timeout_s: a controller still
+    starting finds the sim where it left it; without one the sim crawls on (one period per timeout)."""
+    period, timeout = 0.02, 0.25
+    launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
+                                                     "lockstep_timeout_s": timeout})
+    _wait(lambda: probe.clock() >= 2 * period - 1e-9, 20.0, "the second period boundary", launcher)
+    start = probe.clock()
+    time.sleep(2.0)
+    advanced = probe.clock() - start
+    # 2 s of waiting at 0.25 s per boundary: about 8 periods (a loaded machine may take fewer), never free running
+    assert period - 1e-9 <= advanced <= (2.0 / timeout + 2) * period + 1e-9, advanced
+    launcher.check_alive()
+
+
 def test_lockstep_period_waits_for_each_command(launcher, probe):
     period = 0.02
     proc = launcher.start("jumper_sim", "sim_node", params={"clock_mode": "lockstep", "lockstep_period_s": period,
                                                             "lockstep_timeout_s": 30.0, "command_timeout_s": 10.0})
-    _wait(lambda: probe.clock() > 0.5, 20.0, "free running before the first command", launcher)
-    # until sim_node has heard a first command it runs free. That command can be lost even once the probe's
-    # publisher counts the subscription (the sim's reader may not have matched the probe's writer yet), or be taken
-    # late by a loaded executor; so commands go out until the clock holds, then the measured ones follow
+    # the sim waits at its first period boundary for a command
+    _wait(lambda: probe.clock() >= period - 1e-9, 20.0, "the first period boundary", launcher)
+    time.sleep(0.3)
+    assert probe.clock() == pytest.approx(period, abs=1e-9), "the sim ran on before the first command"
+    # a command can be lost while sim_node's reader is still matching the probe's writer (seen in CI even after
+    # the publisher counted the subscription): commands go out until one has released a period
     deadline = time.monotonic() + 30.0
     while True:
+        before = probe.clock()
         probe.command()
         time.sleep(0.5)
-        before = probe.clock()
-        time.sleep(0.3)
-        if probe.clock() == before:
+        if probe.clock() > before:
             break
-        assert time.monotonic() < deadline, "the sim never held after a command: lockstep did not engage"
+        assert time.monotonic() < deadline, "no command released the sim: lockstep did not engage"
         launcher.check_alive()
     held = []
     for _ in range(4):
