@@ -21,5 +21,6 @@ Choices made where the issue is silent (each module's docstring has the details)
   start standing); a stale command (command_timeout_s of sim time) means damping; "plane" is an extra terrain
   kind (an infinite MuJoCo plane: 3x cheaper than a flat heightfield); /clock is monotonic across resets while
   EpisodeStatus.sim_time restarts per episode; lockstep_period_s makes the sim wait for the command computed at
-  each control-period boundary, from the first one on (deterministic closed loop faster than real time); video as GIF/WebP (no FFmpeg).
+  each control-period boundary, from the first one on (deterministic closed loop faster than real time); video
+  as GIF/WebP (no FFmpeg).
 """
