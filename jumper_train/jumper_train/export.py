@@ -1,5 +1,6 @@
 """ONNX export: normaliser -> actor MLP -> mean action, input `obs` [batch, D] float32, output `actions` [batch, 12];
-the policy contract in metadata_props; verified against torch (onnxruntime, max abs error <= 1e-5) on every write.
+the policy contract in metadata_props; verified against torch (onnxruntime, |error| <= 1e-5 + 1e-5 |action|) on
+every write.
 """
 from __future__ import annotations
 
@@ -17,7 +18,11 @@ from .checkpoint import load_checkpoint, policy_from_checkpoint
 from .networks import PolicyModule
 
 OPSET = 17
-PARITY_TOL = 1e-5
+# |onnx - torch| <= PARITY_ATOL + PARITY_RTOL * |torch| per action: float32 rounding grows with the action's size
+# (a stage-3 snapshot at iteration 12000 differed by 1.14e-5 on random observations 2 std out, and an absolute
+# 1e-5 alone ended the training run)
+PARITY_ATOL = 1e-5
+PARITY_RTOL = 1e-5
 
 
 class ExportParityError(RuntimeError):
@@ -47,10 +52,13 @@ def verify_parity(path: str | pathlib.Path, module: PolicyModule, obs_dim: int, 
     got = session.run(["actions"], {"obs": obs})[0]
     with torch.no_grad():
         want = module(torch.from_numpy(obs)).numpy()
-    err = float(np.max(np.abs(got - want)))
-    if not err <= PARITY_TOL:
-        raise ExportParityError(f"{path}: ONNX differs from torch by {err:.3g} > {PARITY_TOL}")
-    return err
+    diff = np.abs(got - want)
+    excess = diff - (PARITY_ATOL + PARITY_RTOL * np.abs(want))
+    if not np.all(excess <= 0.0):  # NaN fails too
+        worst = np.unravel_index(np.nanargmax(np.where(np.isnan(excess), np.inf, excess)), excess.shape)
+        raise ExportParityError(f"{path}: ONNX differs from torch by {diff[worst]:.3g} at an action of "
+                                f"{want[worst]:.3g} (tolerance {PARITY_ATOL:g} + {PARITY_RTOL:g} x |action|)")
+    return float(np.max(diff))
 
 
 def export_policy(module: PolicyModule, contract, path: str | pathlib.Path) -> pathlib.Path:

@@ -9,6 +9,7 @@ import json
 import pathlib
 import shutil
 import signal
+import sys
 import time
 
 import numpy as np
@@ -217,11 +218,18 @@ class Runner:
         """The current deterministic policy as <out>/snapshots/policy_itNNNNN.onnx, for picking by eval/sim2sim,
         and the resumable checkpoint of the same iteration beside it (checkpoint_itNNNNN.pt), so a run can be
         continued from a picked snapshot, e.g. one from before a collapse."""
-        from .export import export_policy
+        from .export import ExportParityError, export_policy
 
         module = copy.deepcopy(self.policy.policy_module())
         path = self.out_dir / "snapshots" / f"policy_it{self.iteration:05d}.onnx"
-        export_policy(module, self.export_contract(), path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            export_policy(module, self.export_contract(), path)
+        except ExportParityError as exc:
+            # a snapshot is for picking later; losing the run to it is worse than a missing ONNX (export or card
+            # makes one from the checkpoint below, and verifies it again)
+            print(f"snapshot {self.iteration}: no ONNX written, training goes on: {exc}", file=sys.stderr,
+                  flush=True)
         shutil.copyfile(self.checkpoint(), path.with_name(f"checkpoint_it{self.iteration:05d}.pt"))
         return path
 

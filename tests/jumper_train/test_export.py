@@ -73,3 +73,52 @@ def test_snapshots_export_the_policy_of_their_iteration(repo_root, tmp_path, sma
     np.testing.assert_allclose(act(snaps[-1]), act(final), atol=1e-6)
     assert np.abs(act(snaps[0]) - act(final)).max() > 1e-4
     assert runner.policy.training  # exporting a snapshot leaves the learner's modules as they were
+
+
+def test_a_snapshot_that_fails_its_parity_check_does_not_end_the_run(repo_root, tmp_path, small_config, monkeypatch,
+                                                                       capsys):
+    import dataclasses
+
+    from jumper_train import export
+    from jumper_train.runner import Runner
+
+    def drifting_export(module, contract, path):
+        raise export.ExportParityError(f"{path}: ONNX differs from torch by 2e-05 at an action of 0.5")
+
+    monkeypatch.setattr(export, "export_policy", drifting_export)
+    cfg = dataclasses.replace(small_config(repo_root, 0, n_envs=4, iterations=2, patch_len=5),
+                              snapshot_every_iterations=1)
+    runner = Runner(cfg, tmp_path, progress=False)
+    checkpoint = runner.learn()
+    assert runner.iteration == 2 and checkpoint.is_file()
+    assert not list((tmp_path / "snapshots").glob("*.onnx"))
+    # the iteration's checkpoint is kept, and the log says why its ONNX is missing
+    assert sorted(p.name for p in (tmp_path / "snapshots").glob("*.pt")) == ["checkpoint_it00001.pt",
+                                                                              "checkpoint_it00002.pt"]
+    assert "snapshot 1: no ONNX written, training goes on" in capsys.readouterr().err
+
+
+def test_parity_tolerance_grows_with_the_action(repo_root, tmp_path, small_config):
+    """float32 rounding scales with the action: 1e-5 + 1e-5 |action|, so a large action may differ by more than
+    1e-5, a small one may not."""
+    from jumper_train import export
+    from jumper_train.runner import Runner
+
+    runner = Runner(small_config(repo_root, 0, n_envs=4, iterations=1, patch_len=5), tmp_path, progress=False)
+    module = runner.policy.policy_module()
+    path = export.export_policy(module, runner.export_contract(), tmp_path / "policy.onnx")
+    with torch.no_grad():
+        module.actor[-1].bias.add_(100.0)      # actions ~100: the tolerance is ~1e-3 ...
+    with pytest.raises(export.ExportParityError, match="at an action of"):
+        export.verify_parity(path, module, 45)  # ... and 100 off is still caught
+    path = export.export_policy(module, runner.export_contract(), tmp_path / "large.onnx")
+    with torch.no_grad():
+        module.actor[-1].bias.add_(5e-4)       # 5e-4 off on actions ~100: rounding-sized, accepted
+    assert 4e-4 < export.verify_parity(path, module, 45) < 6e-4
+    with torch.no_grad():
+        module.actor[-1].bias.add_(-100.0 - 5e-4)
+    path = export.export_policy(module, runner.export_contract(), tmp_path / "small.onnx")
+    with torch.no_grad():
+        module.actor[-1].bias.add_(5e-4)       # the same 5e-4 on actions near 0: refused
+    with pytest.raises(export.ExportParityError):
+        export.verify_parity(path, module, 45)
