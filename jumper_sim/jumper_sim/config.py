@@ -324,7 +324,8 @@ class SimNodeConfig:
     for the command computed there (at most lockstep_timeout_s of wall time): a closed loop on use_sim_time then
     runs faster than real time and never lets the controller fall behind, whatever its phase. Before the first
     command it stops at each period boundary too, so a sim without a controller runs one period per
-    lockstep_timeout_s. Rates are in sim time and rounded to whole physics steps.
+    lockstep_timeout_s. While it waits for an episode's first command, /clock goes out again every 0.1 s (a
+    controller starting then learns the time). Rates are in sim time and rounded to whole physics steps.
     command_timeout_s: a JointCommand older than this (sim time) switches to damping (kp 0, sim.damping_kd); before
     the first command of an episode the start pose is held (sim.hold_start_pose).
     terrain: a jumper_sim.terrain kind (T1_balancing ... T6_stones) or "plane" (an infinite flat plane).

@@ -48,6 +48,8 @@ NODE_NAME = "sim_node"
 # parameters rclpy declares by itself
 BUILTIN_PARAMETERS = {"use_sim_time", "start_type_description_service"}
 REALTIME_MAX_LAG_STEPS = 2  # realtime: physics steps the sim may fall behind the wall clock before it gives them up
+# lockstep: while waiting for an episode's first command, /clock goes out again this often (wall s)
+LOCKSTEP_CLOCK_REPEAT_S = 0.1
 
 
 def _stamp(seconds: float) -> Time:
@@ -369,8 +371,18 @@ class SimNode(Node):
         with self._lock:
             self._must_wait = False
             seq = self._boundary_seq
-            answered = self._command_arrived.wait_for(lambda: self._command_seq != seq or not self._running,
-                                                      timeout=self.config.lockstep_timeout_s)
+            deadline = time.monotonic() + self.config.lockstep_timeout_s
+            while True:
+                left = deadline - time.monotonic()
+                answered = left > 0.0 and self._command_arrived.wait_for(
+                    lambda: self._command_seq != seq or not self._running, timeout=min(left, LOCKSTEP_CLOCK_REPEAT_S))
+                if answered or time.monotonic() >= deadline:
+                    break
+                if self._last_command_clock is None:
+                    # no command yet this episode: the same time again, as a controller that joined after this
+                    # /clock went out (one starting while the sim waits at its first boundary) learns the time
+                    # only from /clock. Once commands flow, /clock goes out once per time, as at every rate
+                    self.clock_pub.publish(self._clock_msg)
             if not answered:  # a controller that stopped: run one period on before asking again
                 self._next_tick_s = self._clock_s + self.config.lockstep_period_s
 

@@ -367,6 +367,10 @@ def test_lockstep_period_waits_for_each_command(launcher, probe):
     _wait(lambda: probe.clock() >= period - 1e-9, 20.0, "the first period boundary", launcher)
     time.sleep(0.3)
     assert probe.clock() == pytest.approx(period, abs=1e-9), "the sim ran on before the first command"
+    # meanwhile /clock goes out again (every 0.1 s, until the first command): how a controller starting now
+    # learns the time
+    repeats = [m for m in probe.take("/clock") if abs(_seconds(m.clock) - period) < 1e-9]
+    assert len(repeats) >= 2, f"/clock at the boundary heard {len(repeats)} time(s)"
     # a command can be lost while sim_node's reader is still matching the probe's writer (seen in CI even after
     # the publisher counted the subscription): commands go out until one has released a period
     deadline = time.monotonic() + 30.0
