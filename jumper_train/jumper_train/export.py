@@ -55,7 +55,7 @@ def verify_parity(path: str | pathlib.Path, module: PolicyModule, obs_dim: int, 
     diff = np.abs(got - want)
     excess = diff - (PARITY_ATOL + PARITY_RTOL * np.abs(want))
     if not np.all(excess <= 0.0):  # NaN fails too
-        worst = np.unravel_index(np.nanargmax(np.where(np.isnan(excess), np.inf, excess)), excess.shape)
+        worst = np.unravel_index(np.argmax(np.nan_to_num(excess, nan=np.inf)), excess.shape)
         raise ExportParityError(f"{path}: ONNX differs from torch by {diff[worst]:.3g} at an action of "
                                 f"{want[worst]:.3g} (tolerance {PARITY_ATOL:g} + {PARITY_RTOL:g} x |action|)")
     return float(np.max(diff))
