@@ -79,7 +79,12 @@ env:
   # reached a goal moved D = 0 / 1 / 2 / 3 / 4 m further in 98 / 97 / 93 / 65 / 8 % (eval --goal-offset-m, level
   # 5, 100 episodes; at 4 m most toppled early): its goal distance was one number. A goal on /goal_pose can be
   # anywhere.
-  commands: {type: goal, goal_speed_mps: 0.5, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5],
+  # goal_speed_mps 0.75 (session 15, from iteration 12800; 0.5 before): the reward's speed cap. The course to the
+  # goal strip is 7 m and the 5 s hold must end by 20 s, so 0.5 m/s arrives with 1 s to spare, and any speed above
+  # 0.5 was paid the same. 12800 crossed T5 level 0 at ~0.85 m/s (strip entered at 10.0 s, median); the run resumed
+  # from it drifted to ~0.6 m/s by 13202 (12.9 s), and 32 of its 34 level-0 failures were time-outs that entered
+  # the strip late (median 16.4 s) or not at all. The stage-2 guide is asked for this speed too (it has left by now).
+  commands: {type: goal, goal_speed_mps: 0.75, heading_gain: 1.0, ang_vel_z_radps: [-0.5, 0.5],
              goal_offset_x_m: [0.0, 2.0]}
   # true: the first episode of each env starts at a random step, so episodes are spread over the iterations. With
   # false all 512 envs started together and (a fresh learner) fell together 0.2 s after the guide's window: four

@@ -196,7 +196,7 @@ class JumperEnv:
         self.episode_return = np.zeros(self.n)
         self.metric_sums = {k: np.zeros(self.n) for k in ("rear_air", "front_air", "base_contact", "mono_contact",
                                                           "mono_steps", "track_vel", "progress_m", "commanded_m",
-                                                          "hold_steps", "hold_ok")}
+                                                          "hold_steps", "hold_ok", "goal_steps", "before_goal")}
         self.initial_episode_step = np.zeros(self.n, dtype=np.int64)
 
     # ----------------------------------------------------------------------------------------------- set-up
@@ -574,6 +574,9 @@ class JumperEnv:
                                                   self.dt)
         m["progress_m"] += along
         m["commanded_m"] += commanded
+        # when the goal region was first entered: the steps before it (a late arrival times out during the hold)
+        m["before_goal"] += m["goal_steps"] == 0
+        m["goal_steps"] += s.goal_steps > 0
 
     def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState,
                          term_hits: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -612,6 +615,8 @@ class JumperEnv:
                 "progress_m": float(m["progress_m"][i]), "commanded_m": float(m["commanded_m"][i]),
                 "command": [float(v) for v in self.command[i]], "standing": bool(self.command_standing[i]),
                 "H_hold": float(m["hold_ok"][i] / max(m["hold_steps"][i], 1.0)), "handstand_held": bool(held[k]),
+                # seconds from the episode's start to its first step in the goal region (None: never entered)
+                "goal_entry_s": float(m["before_goal"][i] * self.dt) if m["goal_steps"][i] > 0 else None,
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
                 "ended_by": [name for name, hit in term_hits.items() if hit[i]],
                 # which forbidden bodies touched on the last step (the illegal_contact ending's culprits)

@@ -159,6 +159,9 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         values = np.array([r[key] for r in records])
         summary[key] = {"mean": float(values.mean()), "std": float(values.std())}
     success = np.array([r["success"] for r in records], dtype=float)
+    goal_entry = None
+    if contract.command_type == "goal" and kinds:
+        goal_entry = entry_times(records, env.max_episode_steps * env.dt, env.contract.goal_hold_s)
     return {
         "policy": str(policy), "stage": contract.stage, "terrain": terrain, "level": level, "seed": seed,
         # which config built the terrain, and what its tile at this level is (a level means what the config says)
@@ -169,8 +172,33 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},
         "mean_episode_length_s": float(np.mean([r["length"] for r in records]) * env.dt),
         "ended_by": endings(records),
+        "goal_entry": goal_entry,
         "per_episode": records,
     }
+
+
+def entry_times(records, episode_s: float, hold_s: float) -> dict[str, Any]:
+    """When the episodes first entered the goal region: how many did, the median and 90th-percentile time, and how
+    many time-outs entered too late to finish the hold (after episode_s - hold_s) or never entered."""
+    entry = np.array([r["goal_entry_s"] for r in records if r.get("goal_entry_s") is not None], dtype=float)
+    time_outs = [r for r in records if r["time_out"] and not r["success"]]
+    late = sum(1 for r in time_outs if r.get("goal_entry_s") is not None and r["goal_entry_s"] > episode_s - hold_s)
+    return {
+        "entered": int(entry.size), "median_s": float(np.median(entry)) if entry.size else None,
+        "p90_s": float(np.percentile(entry, 90)) if entry.size else None,
+        "latest_in_time_s": float(episode_s - hold_s),
+        "time_outs_entered_late": late,
+        "time_outs_never_entered": sum(1 for r in time_outs if r.get("goal_entry_s") is None),
+    }
+
+
+def entry_words(entry: dict[str, Any], episodes: int) -> str:
+    if not entry["entered"]:
+        return f"Goal region entered in 0 of {episodes} episodes."
+    return (f"Goal region entered in {entry['entered']} of {episodes} episodes, {entry['median_s']:.1f} s after the "
+            f"start (median; 90 % by {entry['p90_s']:.1f} s; the hold ends in time from an entry by "
+            f"{entry['latest_in_time_s']:.1f} s). Time-outs: {entry['time_outs_entered_late']} entered later, "
+            f"{entry['time_outs_never_entered']} never.")
 
 
 def endings(records) -> dict[str, int]:
@@ -251,10 +279,17 @@ def levels_markdown(results: list[dict[str, Any]], min_success_pct: float) -> st
     lines = [f"Level sweep of `{results[0]['policy']}` on {results[0]['terrain']}: {results[0]['episodes']} "
              f"episodes per level, seed {results[0]['seed']}; level reached (success >= {min_success_pct:g} % there "
              f"and at every level below): {'none' if reached is None else reached}", "",
-             "| level | success | mean episode length |", "|---|---|---|"]
-    lines += [f"| {r['level']} | {r['success_pct']['mean']:.0f}% | {r['mean_episode_length_s']:.1f} s |"
-              for r in results]
+             "| level | success | mean episode length | goal entered (median) |", "|---|---|---|---|"]
+    lines += [f"| {r['level']} | {r['success_pct']['mean']:.0f}% | {r['mean_episode_length_s']:.1f} s | "
+              f"{_entry_cell(r.get('goal_entry'))} |" for r in results]
     return "\n".join(lines) + "\n"
+
+
+def _entry_cell(entry: dict[str, Any] | None) -> str:
+    """'93 at 13.5 s' ('-' for a policy without a goal, or a report from before goal_entry was recorded)."""
+    if not entry:
+        return "-"
+    return f"{entry['entered']} at {entry['median_s']:.1f} s" if entry["entered"] else "0"
 
 
 def _fmt(m: dict | None) -> str:
@@ -278,6 +313,9 @@ def markdown(result: dict[str, Any]) -> str:
     tile_line = f"Tile at this level: {tile_words(tile)}\n\n" if tile else ""
     ends = result.get("ended_by")  # reports written before the endings were recorded have none
     ends_line = f"Episodes ended by: {endings_words(ends)}\n\n" if ends else ""
+    entry = result.get("goal_entry")  # goal policies only (and reports written since session 15)
+    if entry:
+        ends_line += entry_words(entry, result["episodes"]) + "\n\n"
     return (f"Evaluation of `{result['policy']}`: {result['episodes']} episodes, seed {result['seed']}{source}, mean "
             f"episode length {result['mean_episode_length_s']:.2f} s (definitions: jumper_train/eval.py)\n\n"
             f"{tile_line}{ends_line}{head}\n{sep}\n{row}\n")

@@ -325,6 +325,29 @@ def test_leaving_the_goal_strip_restarts_the_hold(repo_root, small_config):
     assert env.goal_steps[0] == 0 and not result.done[0]
 
 
+def test_episode_records_when_the_goal_region_was_first_entered(repo_root, small_config):
+    """goal_entry_s: the time of the first step in the goal region (eval's late-arrival count reads it)."""
+    cfg, env = _stage3_env_with_robot_in_its_goal(repo_root, small_config)
+    root = env.backend.index.root_qpos
+    for _ in range(10):  # held 30 cm short of the strip
+        qpos = env.backend.qpos
+        qpos[0, root] = env.goal_w[0, 0] - env.goal_half[0, 0] - 0.3
+        env.backend.set_state(np.array([0]), qpos[[0]])
+        env.step(np.zeros((2, 12)))
+    assert env.goal_steps[0] == 0
+    records = []
+    for _ in range(260):
+        _put_in_goal(env)
+        result = env.step(np.zeros((2, 12)))
+        records += [r for r, i in zip(result.episodes, np.flatnonzero(result.done)) if i == 0]
+        if records:
+            break
+    (record,) = records
+    assert record["success"]
+    assert record["goal_entry_s"] == pytest.approx(11 * env.dt)  # the 11th step was the first in the strip
+    assert env.metric_sums["before_goal"][0] == 0.0 and env.metric_sums["goal_steps"][0] == 0.0  # reset with it
+
+
 def test_goal_offset_moves_the_goal_region_past_the_strip_within_the_playground(repo_root, small_config):
     """commands.goal_offset_x_m: each episode's goal region is the course's strip moved U(lo, hi) along +x, cut
     at the playground's far edge; the reward's start distance follows it. (0, 0) leaves the strip's centre."""

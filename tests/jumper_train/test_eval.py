@@ -105,7 +105,28 @@ def test_level_reached_is_the_top_of_the_unbroken_run_of_passing_levels():
     assert level_reached([res(0, 49)], 50.0) is None
     table = levels_markdown([res(0, 90), res(3, 20)], 50.0)
     assert "level reached (success >= 50 % there and at every level below): 0" in table
-    assert "| 3 | 20% | 12.0 s |" in table
+    assert "| 3 | 20% | 12.0 s | - |" in table  # no goal_entry: a velocity policy (or an older report)
+
+
+def test_entry_times_count_the_late_arrivals_that_ran_out_of_time_in_the_hold():
+    from jumper_train.eval import entry_times, entry_words, levels_markdown
+
+    def rec(entry, success=False, time_out=False):
+        return {"goal_entry_s": entry, "success": success, "time_out": time_out}
+
+    records = [rec(10.0, success=True), rec(12.0, success=True), rec(16.0, time_out=True), rec(None, time_out=True),
+               rec(None), rec(14.0, time_out=True)]  # the last entered in time but left the strip again
+    entry = entry_times(records, episode_s=20.0, hold_s=5.0)
+    assert entry["entered"] == 4 and entry["median_s"] == pytest.approx(13.0)
+    assert entry["latest_in_time_s"] == 15.0
+    assert entry["time_outs_entered_late"] == 1 and entry["time_outs_never_entered"] == 1
+    words = entry_words(entry, 6)
+    assert words.startswith("Goal region entered in 4 of 6 episodes, 13.0 s after the start")
+    assert "Time-outs: 1 entered later, 1 never." in words
+    assert entry_words(entry_times([rec(None)], 20.0, 5.0), 1) == "Goal region entered in 0 of 1 episodes."
+    row = {"level": 0, "success_pct": {"mean": 50.0}, "policy": "p.onnx", "terrain": "T5_gap", "episodes": 6,
+           "seed": 1, "mean_episode_length_s": 15.0, "goal_entry": entry}
+    assert "| 0 | 50% | 15.0 s | 4 at 13.0 s |" in levels_markdown([row], 50.0)
 
 
 def test_eval_cli_sweeps_levels(repo_root, tmp_path, stage0_policy):
