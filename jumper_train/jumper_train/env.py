@@ -196,7 +196,7 @@ class JumperEnv:
         self.episode_return = np.zeros(self.n)
         self.metric_sums = {k: np.zeros(self.n) for k in ("rear_air", "front_air", "base_contact", "mono_contact",
                                                           "mono_steps", "track_vel", "progress_m", "commanded_m",
-                                                          "hold_steps", "hold_ok", "goal_steps", "before_goal")}
+                                                          "hold_steps", "hold_ok", "in_goal_steps", "before_goal")}
         self.initial_episode_step = np.zeros(self.n, dtype=np.int64)
 
     # ----------------------------------------------------------------------------------------------- set-up
@@ -575,8 +575,8 @@ class JumperEnv:
         m["progress_m"] += along
         m["commanded_m"] += commanded
         # when the goal region was first entered: the steps before it (a late arrival times out during the hold)
-        m["before_goal"] += m["goal_steps"] == 0
-        m["goal_steps"] += s.goal_steps > 0
+        m["before_goal"] += m["in_goal_steps"] == 0
+        m["in_goal_steps"] += s.goal_steps > 0
 
     def _finish_episodes(self, ids, failed, succeeded, time_out, s: EnvState,
                          term_hits: dict[str, np.ndarray]) -> list[dict[str, Any]]:
@@ -616,7 +616,7 @@ class JumperEnv:
                 "command": [float(v) for v in self.command[i]], "standing": bool(self.command_standing[i]),
                 "H_hold": float(m["hold_ok"][i] / max(m["hold_steps"][i], 1.0)), "handstand_held": bool(held[k]),
                 # seconds from the episode's start to its first step in the goal region (None: never entered)
-                "goal_entry_s": float(m["before_goal"][i] * self.dt) if m["goal_steps"][i] > 0 else None,
+                "goal_entry_s": float(m["before_goal"][i] * self.dt) if m["in_goal_steps"][i] > 0 else None,
                 "terms": {name: float(v[i]) for name, v in self.episode_sums.items()},
                 "ended_by": [name for name, hit in term_hits.items() if hit[i]],
                 # which forbidden bodies touched on the last step (the illegal_contact ending's culprits)

@@ -197,7 +197,7 @@ def entry_words(entry: dict[str, Any], episodes: int) -> str:
         return f"Goal region entered in 0 of {episodes} episodes."
     return (f"Goal region entered in {entry['entered']} of {episodes} episodes, {entry['median_s']:.1f} s after the "
             f"start (median; 90 % by {entry['p90_s']:.1f} s; the hold ends in time from an entry by "
-            f"{entry['latest_in_time_s']:.1f} s). Time-outs: {entry['time_outs_entered_late']} entered later, "
+            f"{entry['latest_in_time_s']:.1f} s). Time-outs: {entry['time_outs_entered_late']} entered too late, "
             f"{entry['time_outs_never_entered']} never.")
 
 

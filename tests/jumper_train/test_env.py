@@ -345,7 +345,7 @@ def test_episode_records_when_the_goal_region_was_first_entered(repo_root, small
     (record,) = records
     assert record["success"]
     assert record["goal_entry_s"] == pytest.approx(11 * env.dt)  # the 11th step was the first in the strip
-    assert env.metric_sums["before_goal"][0] == 0.0 and env.metric_sums["goal_steps"][0] == 0.0  # reset with it
+    assert env.metric_sums["before_goal"][0] == 0.0 and env.metric_sums["in_goal_steps"][0] == 0.0  # reset with it
 
 
 def test_goal_offset_moves_the_goal_region_past_the_strip_within_the_playground(repo_root, small_config):

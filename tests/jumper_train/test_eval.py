@@ -122,7 +122,7 @@ def test_entry_times_count_the_late_arrivals_that_ran_out_of_time_in_the_hold():
     assert entry["time_outs_entered_late"] == 1 and entry["time_outs_never_entered"] == 1
     words = entry_words(entry, 6)
     assert words.startswith("Goal region entered in 4 of 6 episodes, 13.0 s after the start")
-    assert "Time-outs: 1 entered later, 1 never." in words
+    assert "Time-outs: 1 entered too late, 1 never." in words
     assert entry_words(entry_times([rec(None)], 20.0, 5.0), 1) == "Goal region entered in 0 of 1 episodes."
     row = {"level": 0, "success_pct": {"mean": 50.0}, "policy": "p.onnx", "terrain": "T5_gap", "episodes": 6,
            "seed": 1, "mean_episode_length_s": 15.0, "goal_entry": entry}
