@@ -5,7 +5,9 @@ stage: 3
 iterations: 3000
 seed: 1
 checkpoint_every_s: 300
-snapshot_every_iterations: 250   # every 250 iterations: snapshots/policy_itNNNNN.onnx + checkpoint_itNNNNN.pt
+# every 125 iterations (250 up to 13750): snapshots/policy_itNNNNN.onnx + checkpoint_itNNNNN.pt; the eval of
+# snapshots 250 apart swung by up to 40 points per row (models/policies/stage3/in_training/card.md)
+snapshot_every_iterations: 125
 env:
   n_envs: 512
   n_threads: 2
@@ -73,7 +75,12 @@ env:
                               stone_size_m: [[0, 0.50], [5, 0.50], [9, 0.30]],
                               stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]],
                               entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]}}}
-  curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2}
+  # solved_to_random_level (session 16, from iteration 13750): an env that succeeds twice at T5 level 9 moves to a
+  # random level, as IsaacLab's terrain curriculum. Before, the envs piled up at the top: at 14000, 121 of the 256 T5
+  # envs were at level 9 and 0 / 11 / 11 at levels 3 / 4 / 5, and the eval at levels 4 / 5 fell to 70 / 57 % (13750:
+  # 98 / 99 %) while level 8 held 91 %. No T6 env is near its top (level 9 on both axes).
+  curriculum: {enabled: true, n_levels: 10, axes: 2, init_max_level: 1, promote_after: 2, demote_after: 2,
+               solved_to_random_level: true}
   # goal_offset_x_m (session 13, from iteration 11145): the goal region moves 0-2 m past the course's strip per
   # episode (over the strip and the next tile's start platform). With the goal always at the strip's centre, 10604
   # reached a goal moved D = 0 / 1 / 2 / 3 / 4 m further in 98 / 97 / 93 / 65 / 8 % (eval --goal-offset-m, level

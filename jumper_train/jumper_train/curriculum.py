@@ -17,6 +17,9 @@ class CurriculumConfig:
     init_max_level: int = 0       # envs start uniformly in [0, init_max_level] on each axis
     promote_after: int = 2        # consecutive successful episodes that promote one step
     demote_after: int = 2         # consecutive failed episodes that demote one step
+    # an env promoted again at the top level (every active axis at n_levels - 1) moves to a random level on each
+    # active axis, as IsaacLab's terrain curriculum sends the robots that solved the hardest row. False: it stays.
+    solved_to_random_level: bool = False
 
     def __post_init__(self):
         if self.n_levels < 1 or self.axes not in (1, 2):
@@ -37,6 +40,7 @@ class Curriculum:
     def __init__(self, cfg: CurriculumConfig, n_envs: int, rng: np.random.Generator,
                  active_axes: np.ndarray | None = None):
         self.cfg = cfg
+        self.rng = rng  # the env's generator (its state is the env's to save and restore): solved_to_random_level
         # (N, axes) bool: which axes an env's terrain has (2-D stones next to 1-D kinds use only axis 0)
         self.active = np.ones((n_envs, cfg.axes), dtype=bool) if active_axes is None else np.asarray(active_axes)
         if self.active.shape != (n_envs, cfg.axes) or not self.active[:, 0].all():
@@ -73,6 +77,9 @@ class Curriculum:
         top = self.cfg.n_levels - 1
         for i in promote:
             lv, act = self.levels[i], self.active[i]
+            if self.cfg.solved_to_random_level and (lv[act] == top).all():
+                lv[:] = self.rng.integers(0, self.cfg.n_levels, size=lv.size) * act
+                continue
             # 2-D: raise the easier active axis first (ties: axis 0), so the two difficulties grow together.
             axis = int(np.argmin(np.where(act, lv, np.iinfo(np.int64).max)))
             if lv[axis] < top:

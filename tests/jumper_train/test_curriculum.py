@@ -38,6 +38,25 @@ def test_top_level_is_kept():
     assert c.level[0] == 9
 
 
+def test_solved_top_level_moves_to_a_random_level_when_asked():
+    cfg = CurriculumConfig(enabled=True, n_levels=10, axes=2, promote_after=1, demote_after=1,
+                           solved_to_random_level=True)
+    active = np.tile([True, False], (200, 1))
+    c = Curriculum(cfg, 200, np.random.default_rng(0), active)
+    c.levels[:, 0] = 9
+    c.levels[:100, 0] = 8  # one step below the top: promoted as usual
+    changed = c.update(np.arange(200), np.ones(200, bool), np.zeros(200, bool))
+    assert (c.levels[:100, 0] == 9).all()
+    solved = c.levels[100:]
+    assert (solved[:, 1] == 0).all()  # the inactive axis stays at 0
+    assert len(np.unique(solved[:, 0])) >= 8 and solved[:, 0].min() >= 0 and solved[:, 0].max() <= 9
+    assert set(range(100)) <= set(changed.tolist())
+    two_d = Curriculum(cfg, 1, np.random.default_rng(1))
+    two_d.levels[0] = [9, 8]  # not solved while one axis is below the top
+    two_d.update(np.array([0]), np.array([True]), np.array([False]))
+    assert two_d.levels[0].tolist() == [9, 9]
+
+
 def test_two_axes_grow_alternately_and_shrink_last_raised_first():
     c = make(axes=2, n=1)
     for _ in range(6):
