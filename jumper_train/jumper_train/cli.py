@@ -135,7 +135,8 @@ def cmd_eval(args) -> int:
     results = []
     for level in levels:
         result = evaluate(args.policy, terrain=args.terrain, level=level, episodes=args.episodes,
-                          config=args.config, seed=args.seed, n_envs=args.envs, goal_offset_m=args.goal_offset_m)
+                          config=args.config, seed=args.seed, n_envs=args.envs, goal_offset_m=args.goal_offset_m,
+                          latency_ms=args.latency_ms)
         json_path, md_path = write_report(result, args.out)
         results.append(result)
         print(md_path.read_text())
@@ -172,6 +173,19 @@ def _cmd_vel(text: str) -> tuple[float, float, float]:
         values = ()
     if len(values) != 3 or not all(math.isfinite(v) for v in values):
         raise ValueError(f"--cmd-vel {text!r}: expected three numbers vx,vy,wz (m/s, m/s, rad/s)")
+    return values
+
+
+def _latency_range(text: str) -> tuple[float, float]:
+    """eval --latency-ms: 'LOW,HIGH' or one number (ms)."""
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) == 1:
+        values = values * 2
+    if len(values) != 2 or not all(math.isfinite(v) for v in values) or not 0.0 <= values[0] <= values[1]:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected LOW,HIGH in ms with 0 <= LOW <= HIGH, or one number")
     return values
 
 
@@ -241,6 +255,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--goal-offset-m", type=float, default=None,
                    help="goal policies: the goal this far past the centre of the course's goal strip (default: at "
                         "it); the next level's tile is built too, so levels up to 8")
+    p.add_argument("--latency-ms", type=_latency_range, default=None, metavar="LOW,HIGH",
+                   help="command latency drawn per episode in whole physics steps from LOW-HIGH ms (one number: "
+                        "fixed); default: the config's env.action_latency_s")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("eval_out"), help="report directory")
     p.add_argument("--video", action="store_true",
                    help="also write a GIF of one episode on the evaluated terrain at the last level")

@@ -68,14 +68,23 @@ def terrain_kinds(terrain: str) -> tuple[str, ...]:
 
 
 def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, n_threads: int | None = None,
-                    goal_offset_m: float | None = None) -> Any:
+                    goal_offset_m: float | None = None, latency_ms: tuple[float, float] | None = None) -> Any:
     """A stage's EnvConfig narrowed to one evaluated task: its terrain kind alone (T1/T2: the plane) at one fixed
     level, its commands (task_commands), a held-out terrain seed, no curriculum, every env starting at step 0.
 
     Goals: at the centre of the course's goal strip (the training's commands.goal_offset_x_m is not drawn), or with
     goal_offset_m that far past it in every episode; the playground then has the next level's tile as well, so
-    that the goal region has ground under it (levels 0..N_LEVELS - 2)."""
+    that the goal region has ground under it (levels 0..N_LEVELS - 2).
+
+    Action latency: the training's env.action_latency_s (drawn per episode), or latency_ms (low, high) instead, so
+    that rows stay comparable when training's range moves on."""
     kinds = terrain_kinds(terrain)
+    latency_s = env.action_latency_s
+    if latency_ms is not None:
+        low, high = (float(v) for v in latency_ms)
+        if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
+            raise ValueError(f"--latency-ms needs 0 <= LOW <= HIGH, got {low:g},{high:g}")
+        latency_s = (low / 1e3, high / 1e3)
     offset = 0.0 if goal_offset_m is None else float(goal_offset_m)
     if not (math.isfinite(offset) and offset >= 0.0):
         raise ValueError(f"--goal-offset-m must be >= 0 (past the strip along the course), got {goal_offset_m}")
@@ -87,7 +96,7 @@ def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, 
         commands = dataclasses.replace(commands, goal_offset_x_m=(offset, offset))
     return dataclasses.replace(
         env, n_envs=n_envs, n_threads=env.n_threads if n_threads is None else n_threads,
-        commands=commands,
+        commands=commands, action_latency_s=latency_s,
         terrain=dataclasses.replace(env.terrain, kinds=kinds, seed=seed, kind_weights=(),
                                     stones_2d=env.terrain.stones_2d and kinds == ("T6_stones",)),
         curriculum=dataclasses.replace(env.curriculum, enabled=False, n_levels=n_levels, init_max_level=0),
@@ -96,7 +105,7 @@ def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, 
 
 def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, episodes: int = 20,
              config: str | pathlib.Path | None = None, seed: int = 10_000, n_envs: int | None = None,
-             goal_offset_m: float | None = None) -> dict[str, Any]:
+             goal_offset_m: float | None = None, latency_ms: tuple[float, float] | None = None) -> dict[str, Any]:
     import onnxruntime as ort
 
     from .env import JumperEnv
@@ -112,7 +121,7 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
     # T1/T2 are flat ground: the trainer's plane (stage 1 trains on it); every task with its own commands
     kinds = terrain_kinds(terrain)
     env_cfg = task_env_config(cfg.env, terrain, level, seed, episodes if n_envs is None else max(n_envs, episodes),
-                              goal_offset_m=goal_offset_m)
+                              goal_offset_m=goal_offset_m, latency_ms=latency_ms)
     env = JumperEnv(env_cfg, contract.stage, seed)
     config_label = _display_path(config_path)
     mismatch = _contract_mismatch(env.contract, contract)
@@ -124,7 +133,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
 
         own = train_config_from_dict(json.loads(card.read_text())["config"])
         own_env = JumperEnv(task_env_config(own.env, terrain, level, seed, env_cfg.n_envs,
-                                            goal_offset_m=goal_offset_m), contract.stage, seed)
+                                            goal_offset_m=goal_offset_m, latency_ms=latency_ms),
+                            contract.stage, seed)
         if not _contract_mismatch(own_env.contract, contract):
             print(f"eval: {_display_path(config_path)} has moved on from {policy} ({', '.join(mismatch)} differ): "
                   f"evaluating under the config in {_display_path(card)}", flush=True)
@@ -167,6 +177,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         # which config built the terrain, and what its tile at this level is (a level means what the config says)
         "config": config_label,
         "goal_offset_m": goal_offset_m,  # None: the goal strip's centre
+        # the command latency drawn per episode, whole physics steps in [low, high] (the config's, or --latency-ms)
+        "action_latency_ms": [float(v * 1e3) for v in env.cfg.action_latency_s],
         "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {},
         "episodes": len(records), "metrics": summary,
         "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},
@@ -309,6 +321,9 @@ def markdown(result: dict[str, Any]) -> str:
     source = f", config `{result['config']}`" if result.get("config") else ""
     if result.get("goal_offset_m") is not None:
         source += f", the goal {result['goal_offset_m']:g} m past the strip's centre"
+    if result.get("action_latency_ms") is not None:  # recorded since session 16
+        low, high = result["action_latency_ms"]
+        source += f", command latency {low:g}-{high:g} ms (drawn per episode)"
     tile = result.get("tile_features") or {}
     tile_line = f"Tile at this level: {tile_words(tile)}\n\n" if tile else ""
     ends = result.get("ended_by")  # reports written before the endings were recorded have none

@@ -14,6 +14,7 @@ def test_eval_writes_paper_metrics_in_range(tmp_path, stage0_policy):
     assert result["metrics"]["P_mono"] is None and result["metrics"]["T_reach"] is None  # not applied at stage 0
     assert 0.0 <= result["success_pct"]["mean"] <= 100.0
     assert sum(result["ended_by"].values()) == 3  # every episode's ending counted once
+    assert result["action_latency_ms"] == pytest.approx([0.0, 8.0])  # stage0.yaml's range
     json_path, md_path = write_report(result, tmp_path)
     assert json.loads(json_path.read_text())["level"] == 0
     assert "| 0 | flat |" in md_path.read_text()
@@ -302,3 +303,32 @@ def test_a_shipped_policy_is_evaluated_under_its_cards_config_once_the_stage_con
     shutil.copy(shipped / "policy.onnx", bare / "policy.onnx")
     with pytest.raises(ValueError, match="observation_terms differ"):
         evaluate(bare / "policy.onnx", terrain="T5_gap", level=5, episodes=1, seed=3)
+
+
+def test_eval_latency_is_the_configs_unless_asked_for_and_the_report_says_which(repo_root, small_config):
+    """Training's latency range moves (stage3.yaml: 0-8 ms, then 0-12 ms from 13875); --latency-ms pins the rows to
+    one range so that they stay comparable, and the report names the range it ran under."""
+    import argparse
+
+    from jumper_train.cli import _latency_range
+    from jumper_train.env import JumperEnv
+    from jumper_train.eval import markdown, task_env_config
+
+    cfg = small_config(repo_root, 3, n_envs=8).env
+    assert task_env_config(cfg, "T5_gap", 5, 10_000, 8).action_latency_s == cfg.action_latency_s
+    pinned = task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(0.0, 8.0))
+    assert pinned.action_latency_s == (0.0, 0.008)
+    env = JumperEnv(task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(8.0, 8.0)), 3, seed=0)
+    env.reset()
+    assert env.latency_range_substeps == (2, 2) and (env.latency_substeps == 2).all()  # 4 ms physics steps
+    with pytest.raises(ValueError, match="LOW <= HIGH"):
+        task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(8.0, 4.0))
+    assert _latency_range("0,8") == (0.0, 8.0) and _latency_range("6") == (6.0, 6.0)
+    for bad in ("8,4", "a,b", "1,2,3", "-1"):
+        with pytest.raises(argparse.ArgumentTypeError, match="LOW,HIGH"):
+            _latency_range(bad)
+    result = {"policy": "p.onnx", "stage": 3, "terrain": "T5_gap", "level": 5, "seed": 1, "episodes": 1,
+              "config": "config/train/stage3.yaml", "action_latency_ms": [0.0, 8.0], "mean_episode_length_s": 1.0,
+              "success_pct": {"mean": 0.0, "std": 0.0}, "metrics": {k: None for k in (
+                  "R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")}}
+    assert "command latency 0-8 ms (drawn per episode)" in markdown(result)
