@@ -177,8 +177,8 @@ def evaluate(policy: str | pathlib.Path, terrain: str = "flat", level: int = 0, 
         # which config built the terrain, and what its tile at this level is (a level means what the config says)
         "config": config_label,
         "goal_offset_m": goal_offset_m,  # None: the goal strip's centre
-        # the command latency drawn per episode, whole physics steps in [low, high] (the config's, or --latency-ms)
-        "action_latency_ms": [float(v * 1e3) for v in env.cfg.action_latency_s],
+        # the command latency drawn per episode (the config's, or --latency-ms), as the whole physics steps it ran
+        "action_latency_ms": [float(k * env.physics.timestep_s * 1e3) for k in env.latency_range_substeps],
         "tile_features": dict(env.playground.tiles[level][0].features) if env.playground is not None else {},
         "episodes": len(records), "metrics": summary,
         "success_pct": {"mean": float(100 * success.mean()), "std": float(100 * success.std())},

@@ -321,6 +321,8 @@ def test_eval_latency_is_the_configs_unless_asked_for_and_the_report_says_which(
     env = JumperEnv(task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(8.0, 8.0)), 3, seed=0)
     env.reset()
     assert env.latency_range_substeps == (2, 2) and (env.latency_substeps == 2).all()  # 4 ms physics steps
+    rounded = JumperEnv(task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(3.0, 3.0)), 3, seed=0)
+    assert rounded.latency_range_substeps == (1, 1)  # 3 ms runs as one 4 ms step: the report says 4
     with pytest.raises(ValueError, match="LOW <= HIGH"):
         task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(8.0, 4.0))
     assert _latency_range("0,8") == (0.0, 8.0) and _latency_range("6") == (6.0, 6.0)
