@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import threading
 import time
 from pathlib import Path
@@ -143,7 +144,8 @@ def message_class(type_name: str):
 
 def main(args=None) -> None:
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -188,11 +190,20 @@ def main(args=None) -> None:
                     msg_type, topic, lambda data, t=topic: self.sink.write(t, data), qos, raw=True
                 )
 
-    rclpy.init(args=args)
+    # SIGINT/SIGTERM only set a flag, as in the controller: with rclpy's own handler the context was shut down under
+    # a running spin, which then failed to build its wait set ("the given context is not valid") and exited 1 with a
+    # traceback after the recording was written (a CI run of tests/integration/test_recorder.py)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
     node = Recorder()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except ExternalShutdownException:
         pass
     finally:
         node.sink.close()
