@@ -11,7 +11,6 @@ import array
 import json
 import os
 import pathlib
-import signal
 import threading
 import time
 
@@ -21,9 +20,7 @@ from geometry_msgs.msg import PoseStamped, Twist
 from jumper_msgs.msg import ControllerStatus, EpisodeStatus, HeightMap, JointCommand
 from jumper_msgs.srv import SetMode
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Bool
@@ -31,6 +28,7 @@ from std_msgs.msg import Bool
 from jumper_policy.config import NODE_NAME, ROS_PARAMETERS, config_from_flat, defaults_flat
 from jumper_policy.core import ControllerCore, find_default_policy
 from jumper_policy.modes import Mode
+from jumper_policy.stopping import init_with_stop_flag, spin_until
 
 REPO_POLICIES = pathlib.Path(__file__).resolve().parents[2] / "models" / "policies"
 BUILTIN_PARAMETERS = ROS_PARAMETERS | {"start_type_description_service"}
@@ -427,26 +425,15 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> None:
-    # SIGINT/SIGTERM only set a flag: rclpy's own handler raises KeyboardInterrupt wherever the main thread is,
-    # and inside a subscription's take it surfaced as "RuntimeError: Unable to convert call argument '0' to Python
-    # object", a traceback on every stop
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop = init_with_stop_flag(args)  # SIGINT/SIGTERM only set a flag (jumper_policy/stopping.py says why)
     try:
         node = ControllerNode()
     except ValueError as exc:  # bad parameters: one clear start-up error, no traceback
         rclpy.logging.get_logger(NODE_NAME).fatal(f"cannot start: {exc}")
         rclpy.try_shutdown()
         raise SystemExit(2) from None
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
+        spin_until(node, stop)
     finally:
         node.get_logger().info("stopping")
         node.destroy_node()

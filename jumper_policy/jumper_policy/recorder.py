@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import re
-import signal
 import threading
 import time
 from pathlib import Path
@@ -144,8 +143,8 @@ def message_class(type_name: str):
 
 def main(args=None) -> None:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
+
+    from jumper_policy.stopping import init_with_stop_flag, spin_until
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -190,21 +189,10 @@ def main(args=None) -> None:
                     msg_type, topic, lambda data, t=topic: self.sink.write(t, data), qos, raw=True
                 )
 
-    # SIGINT/SIGTERM only set a flag, as in the controller: with rclpy's own handler the context was shut down under
-    # a running spin, which then failed to build its wait set ("the given context is not valid") and exited 1 with a
-    # traceback after the recording was written (a CI run of tests/integration/test_recorder.py)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+    stop = init_with_stop_flag(args)  # SIGINT/SIGTERM only set a flag (jumper_policy/stopping.py says why)
     node = Recorder()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
     try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
-    except ExternalShutdownException:
-        pass
+        spin_until(node, stop)
     finally:
         node.sink.close()
         node.get_logger().info(f"wrote {node.sink.path}: {node.sink.counts}")
