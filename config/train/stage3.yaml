@@ -161,7 +161,9 @@ dense_rewards:
 # entropy_coef 0.005 from iteration 4368 (0.01 before, rsl_rl's default): the action std had grown from 0.80 at
 # 1400 to 1.20 at 4350, and the mean action reached the goal ~3x as often as the noisy training episodes did
 # (stones level 0: 47 % in probe-guide at 4250 against 13 % in training)
-ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.005,
+# entropy_coef 0.002 from 14508: at 0.005 the std held at 0.84 (x action_scale 0.3 = 0.25 rad per joint) while
+# the eval of the mean action swung by up to 50 points between snapshots 125 iterations apart (in_training card)
+ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.002,
       learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0,
       bf16_autocast: true, critic_on_guide_steps: true,
       # ours (jumper_train/ppo.py): the actor also clones the guide on its steps, so the start it learns is the

@@ -198,8 +198,8 @@ class EnvConfig:
 
     def __post_init__(self):
         low, high = self.action_latency_s
-        if not 0.0 <= low <= high:
-            raise ConfigError(f"env.action_latency_s {list(self.action_latency_s)}: need 0 <= low <= high")
+        if not (math.isfinite(high) and 0.0 <= low <= high):
+            raise ConfigError(f"env.action_latency_s {list(self.action_latency_s)}: need finite 0 <= low <= high")
         if self.n_envs < 1 or self.n_threads < 1:
             raise ConfigError("env.n_envs and env.n_threads must be >= 1")
         if self.stance_leg not in ("FR", "FL", "RR", "RL"):

@@ -40,7 +40,7 @@ class Curriculum:
     def __init__(self, cfg: CurriculumConfig, n_envs: int, rng: np.random.Generator,
                  active_axes: np.ndarray | None = None):
         self.cfg = cfg
-        self.rng = rng  # the env's generator (its state is the env's to save and restore): solved_to_random_level
+        self.rng = rng  # the env's generator (its state is the env's to save and restore, in place)
         # (N, axes) bool: which axes an env's terrain has (2-D stones next to 1-D kinds use only axis 0)
         self.active = np.ones((n_envs, cfg.axes), dtype=bool) if active_axes is None else np.asarray(active_axes)
         if self.active.shape != (n_envs, cfg.axes) or not self.active[:, 0].all():
@@ -48,13 +48,13 @@ class Curriculum:
         self.levels = np.zeros((n_envs, cfg.axes), dtype=np.int64)
         self.success_streak = np.zeros(n_envs, dtype=np.int64)
         self.failure_streak = np.zeros(n_envs, dtype=np.int64)
-        self.restart(np.arange(n_envs), rng)
+        self.restart(np.arange(n_envs))
 
-    def restart(self, env_ids: np.ndarray, rng: np.random.Generator) -> None:
+    def restart(self, env_ids: np.ndarray) -> None:
         """These envs start afresh: a level in [0, init_max_level] on each active axis, no streak."""
         env_ids = np.asarray(env_ids)
-        self.levels[env_ids] = rng.integers(0, self.cfg.init_max_level + 1,
-                                            size=(env_ids.size, self.cfg.axes)) * self.active[env_ids]
+        self.levels[env_ids] = self.rng.integers(0, self.cfg.init_max_level + 1,
+                                                 size=(env_ids.size, self.cfg.axes)) * self.active[env_ids]
         self.success_streak[env_ids] = 0
         self.failure_streak[env_ids] = 0
 

@@ -681,7 +681,7 @@ class JumperEnv:
             saved_kinds = kinds
         old = np.array([saved_kinds[k] if k < len(saved_kinds) else "" for k in old_kind_ids])
         moved = np.flatnonzero(old != np.array(kinds)[self.kind_ids])
-        self.curriculum.restart(moved, self.rng)
+        self.curriculum.restart(moved)
         if moved.size:
             self.resume_note += (f"; {moved.size} envs on a new kind start its curriculum at levels "
                                  f"0-{self.curriculum.cfg.init_max_level}")

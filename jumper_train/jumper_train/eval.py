@@ -80,11 +80,8 @@ def task_env_config(env: Any, terrain: str, level: int, seed: int, n_envs: int, 
     that rows stay comparable when training's range moves on."""
     kinds = terrain_kinds(terrain)
     latency_s = env.action_latency_s
-    if latency_ms is not None:
-        low, high = (float(v) for v in latency_ms)
-        if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
-            raise ValueError(f"--latency-ms needs 0 <= LOW <= HIGH, got {low:g},{high:g}")
-        latency_s = (low / 1e3, high / 1e3)
+    if latency_ms is not None:  # EnvConfig checks the range (finite, 0 <= low <= high)
+        latency_s = tuple(float(v) / 1e3 for v in latency_ms)
     offset = 0.0 if goal_offset_m is None else float(goal_offset_m)
     if not (math.isfinite(offset) and offset >= 0.0):
         raise ValueError(f"--goal-offset-m must be >= 0 (past the strip along the course), got {goal_offset_m}")

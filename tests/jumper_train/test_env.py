@@ -39,8 +39,9 @@ def test_latency_changes_the_motion_and_zero_latency_does_not(repo_root, small_c
 def test_latency_of_a_whole_control_period_is_rejected(repo_root, small_config):
     with pytest.raises(ConfigError, match="control period"):
         _env(repo_root, small_config, (0.0, 0.02))
-    with pytest.raises(ConfigError, match="low <= high"):
-        small_config(repo_root, 0, action_latency_s=(0.008, 0.004))
+    for bad in ((0.008, 0.004), (0.0, float("inf")), (float("nan"), 0.004)):
+        with pytest.raises(ConfigError, match="low <= high"):
+            small_config(repo_root, 0, action_latency_s=bad)
 
 
 def test_progress_follows_the_commanded_direction_on_a_turning_path():

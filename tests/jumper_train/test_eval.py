@@ -309,8 +309,10 @@ def test_eval_latency_is_the_configs_unless_asked_for_and_the_report_says_which(
     """Training's latency range moves (stage3.yaml: 0-8 ms, then 0-12 ms from 13875); --latency-ms pins the rows to
     one range so that they stay comparable, and the report names the range it ran under."""
     import argparse
+    import math
 
     from jumper_train.cli import _latency_range
+    from jumper_train.config import ConfigError
     from jumper_train.env import JumperEnv
     from jumper_train.eval import markdown, task_env_config
 
@@ -323,8 +325,9 @@ def test_eval_latency_is_the_configs_unless_asked_for_and_the_report_says_which(
     assert env.latency_range_substeps == (2, 2) and (env.latency_substeps == 2).all()  # 4 ms physics steps
     rounded = JumperEnv(task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(3.0, 3.0)), 3, seed=0)
     assert rounded.latency_range_substeps == (1, 1)  # 3 ms runs as one 4 ms step: the report says 4
-    with pytest.raises(ValueError, match="LOW <= HIGH"):
-        task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=(8.0, 4.0))
+    for bad in ((8.0, 4.0), (-1.0, 2.0), (0.0, math.inf)):
+        with pytest.raises(ConfigError, match="action_latency_s"):
+            task_env_config(cfg, "T5_gap", 5, 10_000, 8, latency_ms=bad)
     assert _latency_range("0,8") == (0.0, 8.0) and _latency_range("6") == (6.0, 6.0)
     for bad in ("8,4", "a,b", "1,2,3", "-1"):
         with pytest.raises(argparse.ArgumentTypeError, match="LOW,HIGH"):
