@@ -8,6 +8,9 @@ checkpoint_every_s: 300
 # every 125 iterations (250 up to 13750): snapshots/policy_itNNNNN.onnx + checkpoint_itNNNNN.pt; the eval of
 # snapshots 250 apart swung by up to 40 points per row (models/policies/stage3/in_training/card.md)
 snapshot_every_iterations: 125
+# from 14584: a moving average of the actor's weights (~100 iterations) is exported beside each snapshot
+# (policy_itNNNNN_ema.onnx), to see whether it swings less than the learner's weights do
+actor_ema_decay: 0.99
 env:
   n_envs: 512
   n_threads: 2

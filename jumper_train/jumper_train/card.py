@@ -45,14 +45,17 @@ def _atomic_copy(src: pathlib.Path, dst: pathlib.Path) -> None:
 
 SHIPPED_POLICY = "policy.onnx"
 IN_TRAINING_POLICY = "policy_in_training.onnx"  # not stage*/policy.onnx: the controller and demo never pick it
+LEARNER_WEIGHTS = "the learner's (the weights PPO trained)"
 
 
 def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_reports: list[str | pathlib.Path],
-              command: str, notes: str = "", in_training: bool = False, status: str | None = None) -> pathlib.Path:
+              command: str, notes: str = "", in_training: bool = False, status: str | None = None,
+              ema: bool = False) -> pathlib.Path:
     """in_training: a run that has not met its stage's bar yet is saved to resume (checkpoint, curves, card) and
     its ONNX written as policy_in_training.onnx, so the controller's default ("stage 3, else the highest
     stageN/policy.onnx") and `make demo` keep running the last shipped stage. status: the card's status line
-    (default "shipped" / "in training (not shipped)"), e.g. for a finished baseline."""
+    (default "shipped" / "in training (not shipped)"), e.g. for a finished baseline. ema: the ONNX holds the run's
+    moving average of the actor's weights (actor_ema_decay > 0), not the learner's; the card says which."""
     import torch
 
     from .export import export_run
@@ -77,7 +80,7 @@ def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_rep
     if in_training and stale.exists():
         raise ValueError(f"{out} holds a shipped {SHIPPED_POLICY}: write an in-training card elsewhere")
     _atomic_copy(ckpt_path, out / "checkpoint.pt")
-    export_run(out / "checkpoint.pt", out / policy_name)  # verified against torch as it is written
+    export_run(out / "checkpoint.pt", out / policy_name, ema=ema)  # verified against torch as it is written
     if not in_training:
         stale.unlink(missing_ok=True)
     curves = plot_history(history, out / "training_curves.png")
@@ -102,6 +105,8 @@ def make_card(run_dir: str | pathlib.Path, out_dir: str | pathlib.Path, eval_rep
         "config_sha256": config_hash(config),
         "config": config,
         "evaluation": evals,
+        "policy_weights": (f"moving average of the actor's weights (decay {config.get('actor_ema_decay')})"
+                           if ema else LEARNER_WEIGHTS),
         "files": {"policy": policy_name, "checkpoint": "checkpoint.pt",
                   "curves": curves.name if curves else None},
         "notes": notes,
@@ -123,6 +128,7 @@ def card_markdown(card: dict[str, Any]) -> str:
         "|---|---|",
         f"| status | {card.get('status', 'shipped')}: `{card['files']['policy']}` |",
         f"| trained with | `{card['command']}` |",
+        f"| policy weights | {card.get('policy_weights', LEARNER_WEIGHTS)} |",
         f"| guide | {card['guide'] or 'none (plain PPO)'} |",
         f"| seed | {card['seed']} |",
         f"| iterations | {card['iterations']} of {card['iterations_planned']} planned |",

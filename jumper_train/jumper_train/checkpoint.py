@@ -44,7 +44,13 @@ def actor_critic_from_checkpoint(ckpt: dict[str, Any]) -> ActorCritic:
     return policy
 
 
-def policy_from_checkpoint(path: str | pathlib.Path) -> tuple[PolicyModule, dict[str, Any]]:
-    """The deterministic exported policy (normaliser -> actor -> mean) and its contract (plain dict)."""
+def policy_from_checkpoint(path: str | pathlib.Path, ema: bool = False) -> tuple[PolicyModule, dict[str, Any]]:
+    """The deterministic exported policy (normaliser -> actor -> mean) and its contract (plain dict); ema: the
+    moving average of the actor's weights that the run kept (actor_ema_decay > 0) instead of the learner's."""
     ckpt = load_checkpoint(path)
-    return actor_critic_from_checkpoint(ckpt).policy_module().eval(), ckpt["contract"]
+    module = actor_critic_from_checkpoint(ckpt).policy_module().eval()
+    if ema:
+        if ckpt.get("actor_ema") is None:
+            raise ValueError(f"checkpoint {path} has no actor EMA: its run trained with actor_ema_decay 0")
+        module.load_state_dict(ckpt["actor_ema"])
+    return module, ckpt["contract"]

@@ -123,8 +123,8 @@ def cmd_pipeline(args) -> int:
 def cmd_export(args) -> int:
     from .export import export_run
 
-    path = export_run(args.checkpoint, args.out)
-    print(f"exported {path} (verified against torch)")
+    path = export_run(args.checkpoint, args.out, ema=args.ema)
+    print(f"exported {path}{' (the actor EMA)' if args.ema else ''} (verified against torch)")
     return 0
 
 
@@ -209,7 +209,8 @@ def cmd_card(args) -> int:
         raise SystemExit(f"error: --baseline writes policy.onnx; {args.out} is where the controller looks for "
                          "shipped policies (use models/baselines/...)")
     path = make_card(args.run, args.out, args.eval or [], args.train_command, notes, in_training=args.in_training,
-                     status="baseline (finished; a comparison run, not shipped)" if args.baseline else None)
+                     status="baseline (finished; a comparison run, not shipped)" if args.baseline else None,
+                     ema=args.ema)
     policy = "policy_in_training.onnx" if args.in_training else "policy.onnx"
     print(f"wrote {path} (+ card.json, {policy}, checkpoint.pt, training_curves.png in {args.out})")
     return 0
@@ -240,6 +241,8 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("export", help="checkpoint.pt -> policy.onnx (normaliser inside, contract in metadata)")
     p.add_argument("checkpoint")
     p.add_argument("--out", required=True, type=pathlib.Path)
+    p.add_argument("--ema", action="store_true",
+                   help="export the run's moving average of the actor's weights (actor_ema_decay > 0)")
 
     p = sub.add_parser("eval", help="paper Table II metrics on held-out seeds -> JSON + markdown")
     p.add_argument("policy", help="policy.onnx")
@@ -308,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--command", dest="train_command", required=True,
                    help="the command line that trained the run, as typed")
     p.add_argument("--notes", type=pathlib.Path, help="markdown file: what was tried, what was seen")
+    p.add_argument("--ema", action="store_true",
+                   help="ship the run's moving average of the actor's weights (actor_ema_decay > 0)")
     p.add_argument("--out", required=True, type=pathlib.Path, help="e.g. models/policies/stage0")
     p.add_argument("--in-training", action="store_true",
                    help="not shipped yet: save checkpoint + card, ONNX as policy_in_training.onnx (no default)")

@@ -222,9 +222,14 @@ class TrainConfig:
     jumpstart: JumpStartConfig = JumpStartConfig()
     checkpoint_every_s: float = 300.0
     # every K iterations the learner's deterministic policy is also exported to <out>/snapshots/policy_itNNNNN.onnx
-    # (contract inside, ~0.2 MB) beside a resumable checkpoint_itNNNNN.pt (~12 MB); 0 = off. Checkpoints that train equally well can differ in sim2sim (stage 1:
-    # 5022 passed, 5221 and 5821 failed at 3.5-5 ms latency), so the pick needs more than the last checkpoint.
+    # (contract inside, ~0.2 MB) beside a resumable checkpoint_itNNNNN.pt (12-42 MB); 0 = off. Checkpoints that
+    # train equally well can differ in sim2sim (stage 1: 5022 passed, 5221 and 5821 failed at 3.5-5 ms latency), so
+    # the pick needs more than the last checkpoint.
     snapshot_every_iterations: int = 0
+    # > 0: the trainer also keeps an exponential moving average of the actor's weights, updated once per iteration
+    # with this decay (0.99: a ~100-iteration window), saved in every checkpoint and exported beside each snapshot
+    # as policy_itNNNNN_ema.onnx (`export --ema`, `card --ema` ship it). It never acts in training. 0 = off.
+    actor_ema_decay: float = 0.0
     # torch intra-op threads for inference and the PPO update. 1 by default: on 2 shared cores OpenMP threads that
     # spin between ops fight MuJoCo's worker threads and other processes; measured 2.6 s per stage-0 update with
     # 1 thread vs 10.6 s with 2 while a second process was running (bench/RESULTS.md).
@@ -238,6 +243,8 @@ class TrainConfig:
         if self.baseline not in BASELINES:
             raise ConfigError(f"baseline {self.baseline!r} not in {BASELINES}")
         validate_terms(self.dense_rewards, ())
+        if not 0.0 <= self.actor_ema_decay < 1.0:
+            raise ConfigError(f"actor_ema_decay {self.actor_ema_decay}: need 0 <= decay < 1 (0 = off)")
 
     def hash(self) -> str:
         return hashlib.sha256(json.dumps(to_dict(self), sort_keys=True).encode()).hexdigest()[:16]

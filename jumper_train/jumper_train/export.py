@@ -81,9 +81,10 @@ def export_policy(module: PolicyModule, contract, path: str | pathlib.Path) -> p
     return path
 
 
-def export_run(checkpoint: str | pathlib.Path, path: str | pathlib.Path) -> pathlib.Path:
-    """checkpoint.pt -> policy.onnx with the run's contract (provenance: config hash, iteration, env steps)."""
-    module, contract_dict = policy_from_checkpoint(checkpoint)
+def export_run(checkpoint: str | pathlib.Path, path: str | pathlib.Path, ema: bool = False) -> pathlib.Path:
+    """checkpoint.pt -> policy.onnx with the run's contract (provenance: config hash, iteration, env steps); ema: the
+    run's moving average of the actor's weights instead of the learner's."""
+    module, contract_dict = policy_from_checkpoint(checkpoint, ema=ema)
     return export_policy(module, contract_from_dict(contract_dict), path)
 
 

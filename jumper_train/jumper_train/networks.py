@@ -53,6 +53,16 @@ class PolicyModule(nn.Module):
         return self.actor(self.normalizer(obs))
 
 
+@torch.no_grad()
+def average_actor(average: PolicyModule, current: PolicyModule, decay: float) -> None:
+    """Exponential moving average of the actor's weights (Polyak averaging), in place:
+    average <- decay * average + (1 - decay) * current. The normaliser is copied, not averaged: its statistics move
+    slowly late in a run, and they are the ones the current weights were trained against."""
+    for avg, cur in zip(average.actor.parameters(), current.actor.parameters(), strict=True):
+        avg.lerp_(cur, 1.0 - decay)
+    average.normalizer.load_state_dict(current.normalizer.state_dict())
+
+
 class ActorCritic(nn.Module):
     def __init__(self, obs_dim: int, critic_obs_dim: int, action_dim: int, cfg: NetworkConfig):
         super().__init__()

@@ -24,7 +24,7 @@ from .env import JumperEnv
 from .gae import compute_gae
 from .jumpstart import GuidePolicy, JumpStart, JumpStartSchedule
 from .logger import TrainLogger
-from .networks import ActorCritic
+from .networks import ActorCritic, PolicyModule, average_actor
 from .ppo import PPO
 from .pretrained import init_from_pretrained
 from .storage import RolloutStorage
@@ -74,6 +74,7 @@ class Runner:
         if cfg.baseline in ("pretrained", "dense-pretrained"):
             init_from_pretrained(self.policy, self.env.contract, guide)
         self.ppo = PPO(self.policy, cfg.ppo)
+        self.actor_ema = self._fresh_actor_ema() if cfg.actor_ema_decay > 0 else None
         self.storage = RolloutStorage(patch, n, self.env.obs_dim, self.env.critic_obs_dim, 12)
         self.schedule = JumpStartSchedule(cfg.jumpstart, n)
         self.jumpstart = JumpStart(self.schedule, self.guide, n)
@@ -109,6 +110,8 @@ class Runner:
                 # the stored old means disagree with the network at the same weights, which the adaptive-KL
                 # schedule reads as a huge policy step and answers by collapsing the learning rate.
                 self.policy.update_normalizers(s.obs.flatten(0, 1), s.critic_obs.flatten(0, 1))
+                if self.actor_ema is not None:
+                    average_actor(self.actor_ema, self.policy.policy_module(), cfg.actor_ema_decay)
                 s.clear()
                 t2 = time.perf_counter()
                 self.iteration += 1
@@ -201,6 +204,7 @@ class Runner:
             "config": to_dict(self.cfg), "contract": contract_to_dict(self.export_contract()),
             "dims": (self.env.obs_dim, self.env.critic_obs_dim, 12), "network": to_dict(self.cfg.network),
             "policy": self.policy.state_dict(), "ppo": self.ppo.state_dict(), "iteration": self.iteration,
+            "actor_ema": None if self.actor_ema is None else self.actor_ema.state_dict(),
             "env_steps": self.env_steps, "env": self.env.state_dict(), "torch_rng": torch.get_rng_state(),
             "generator": self.generator.get_state(), "guide": self.guide_path, "history": self.logger.history
             if hasattr(self, "logger") else [],
@@ -220,22 +224,31 @@ class Runner:
         continued from a picked snapshot, e.g. one from before a collapse."""
         from .export import ExportParityError, export_policy
 
-        module = copy.deepcopy(self.policy.policy_module())
         path = self.out_dir / "snapshots" / f"policy_it{self.iteration:05d}.onnx"
         path.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            export_policy(module, self.export_contract(), path)
-        except ExportParityError as exc:
-            # a snapshot is for picking later; losing the run to it is worse than a missing ONNX (export or card
-            # makes one from the checkpoint below, and verifies it again)
-            print(f"snapshot {self.iteration}: no ONNX written, training goes on: {exc}", file=sys.stderr,
-                  flush=True)
+        exports = [(self.policy.policy_module(), path)]
+        if self.actor_ema is not None:
+            exports.append((self.actor_ema, path.with_name(f"{path.stem}_ema.onnx")))
+        for module, onnx_path in exports:
+            try:
+                export_policy(copy.deepcopy(module), self.export_contract(), onnx_path)
+            except ExportParityError as exc:
+                # a snapshot is for picking later; losing the run to it is worse than a missing ONNX (export or
+                # card makes one from the checkpoint below, and verifies it again)
+                print(f"snapshot {self.iteration}: no ONNX written, training goes on: {exc}", file=sys.stderr,
+                      flush=True)
         shutil.copyfile(self.checkpoint(), path.with_name(f"checkpoint_it{self.iteration:05d}.pt"))
         return path
 
     def _restore(self, ckpt: dict) -> list[dict]:
         self.policy.load_state_dict(ckpt["policy"])
         self.ppo.load_state_dict(ckpt["ppo"])
+        if self.actor_ema is not None:
+            if ckpt.get("actor_ema") is not None:
+                self.actor_ema.load_state_dict(ckpt["actor_ema"])
+            else:
+                self.actor_ema = self._fresh_actor_ema()
+                print("resume: the checkpoint has no actor EMA; it starts from the resumed weights", flush=True)
         self.iteration = int(ckpt["iteration"])
         self.env_steps = int(ckpt["env_steps"])
         self.obs, self.critic_obs = self.env.load_state_dict(ckpt["env"])
@@ -244,6 +257,10 @@ class Runner:
         torch.set_rng_state(ckpt["torch_rng"])
         self.generator.set_state(ckpt["generator"])
         return ckpt.get("history", [])
+
+    def _fresh_actor_ema(self) -> PolicyModule:
+        """A copy of the learner's deterministic policy, averaged from here on (never trained directly)."""
+        return copy.deepcopy(self.policy.policy_module()).requires_grad_(False).eval()
 
     def export_contract(self):
         from jumper_policy.contract import Provenance

@@ -122,3 +122,43 @@ def test_parity_tolerance_grows_with_the_action(repo_root, tmp_path, small_confi
         module.actor[-1].bias.add_(5e-4)       # the same 5e-4 on actions near 0: refused
     with pytest.raises(export.ExportParityError):
         export.verify_parity(path, module, 45)
+
+
+def test_the_actor_ema_is_exported_beside_each_snapshot_and_shipped_on_request(repo_root, tmp_path, small_config):
+    import dataclasses
+    import json
+
+    import onnxruntime as ort
+
+    from jumper_train.card import make_card
+    from jumper_train.export import export_run
+    from jumper_train.runner import Runner
+
+    cfg = dataclasses.replace(small_config(repo_root, 0, n_envs=4, iterations=4, patch_len=5),
+                              snapshot_every_iterations=2, actor_ema_decay=0.5)
+    runner = Runner(cfg, tmp_path / "run", progress=False)
+    checkpoint = runner.learn()
+    snaps = tmp_path / "run" / "snapshots"
+    assert sorted(p.name for p in snaps.glob("*.onnx")) == ["policy_it00002.onnx", "policy_it00002_ema.onnx",
+                                                            "policy_it00004.onnx", "policy_it00004_ema.onnx"]
+    saved = torch.load(checkpoint, weights_only=False)["actor_ema"]
+    for key, value in runner.actor_ema.state_dict().items():
+        assert torch.equal(saved[key], value), key
+    obs = np.random.default_rng(3).standard_normal((16, runner.env.obs_dim)).astype(np.float32)
+
+    def act(path):
+        return ort.InferenceSession(str(path), providers=["CPUExecutionProvider"]).run(["actions"], {"obs": obs})[0]
+
+    ema = export_run(checkpoint, tmp_path / "ema.onnx", ema=True)
+    np.testing.assert_allclose(act(ema), act(snaps / "policy_it00004_ema.onnx"), atol=1e-6)
+    assert np.abs(act(ema) - act(snaps / "policy_it00004.onnx")).max() > 1e-4  # not the learner's weights
+    card = make_card(tmp_path / "run", tmp_path / "card", [], "jumper-train stage 0 ...", in_training=True, ema=True)
+    assert "moving average of the actor's weights (decay 0.5)" in card.read_text()
+    assert json.loads((tmp_path / "card" / "card.json").read_text())["policy_weights"].startswith("moving average")
+    np.testing.assert_allclose(act(tmp_path / "card" / "policy_in_training.onnx"), act(ema), atol=1e-6)
+
+    plain = Runner(small_config(repo_root, 0, n_envs=4, iterations=1, patch_len=5), tmp_path / "plain",
+                   progress=False).learn()
+    assert torch.load(plain, weights_only=False)["actor_ema"] is None
+    with pytest.raises(ValueError, match="has no actor EMA"):
+        export_run(plain, tmp_path / "none.onnx", ema=True)

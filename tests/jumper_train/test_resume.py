@@ -5,6 +5,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import torch
 
 
@@ -34,6 +35,32 @@ def test_resume_reproduces_the_next_iteration(repo_root, tmp_path, small_config)
     for key in ("reward/total", "loss/value", "loss/surrogate", "train/learning_rate"):
         assert ha[key] == hb[key], key
     assert [r["iteration"] for r in b.logger.history] == [1, 2, 3]
+
+
+def test_resume_keeps_the_actor_ema_or_starts_it_at_the_resumed_weights(repo_root, tmp_path, small_config, capsys):
+    import dataclasses
+
+    from jumper_train.runner import Runner
+
+    cfg = dataclasses.replace(small_config(repo_root, 0, n_envs=6, iterations=2, patch_len=6), actor_ema_decay=0.9)
+    a = Runner(cfg, tmp_path / "a", progress=False)
+    ckpt = a.learn()
+    b = Runner(cfg, tmp_path / "b", resume=str(ckpt), progress=False)
+    for key, value in a.actor_ema.state_dict().items():
+        assert torch.equal(b.actor_ema.state_dict()[key], value), key
+    assert any(not torch.equal(v, b.policy.policy_module().state_dict()[k])
+               for k, v in b.actor_ema.state_dict().items())  # an average, not the learner
+    # a checkpoint of a run without it: the average starts from the learner it resumes
+    plain = Runner(small_config(repo_root, 0, n_envs=6, iterations=2, patch_len=6), tmp_path / "c",
+                   progress=False).learn()
+    c = Runner(cfg, tmp_path / "d", resume=str(plain), progress=False)
+    for key, value in c.policy.policy_module().state_dict().items():
+        assert torch.equal(c.actor_ema.state_dict()[key], value), key
+    assert "no actor EMA; it starts from the resumed weights" in capsys.readouterr().out
+    from jumper_train.config import ConfigError
+    for bad in (1.0, -0.1):
+        with pytest.raises(ConfigError, match="actor_ema_decay"):
+            dataclasses.replace(cfg, actor_ema_decay=bad)
 
 
 def test_sigterm_writes_a_checkpoint_that_resumes(repo_root, tmp_path):
