@@ -14,6 +14,8 @@ import pathlib
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+import numpy as np
+
 CONTRACT_VERSION = 1
 METADATA_KEY = "jumper_contract"
 COMMAND_TYPES = ("velocity", "goal")
@@ -149,6 +151,12 @@ class HeadingControl:
                     for name in ("stiffness", "max_yaw_rate_radps")
                     if not (isinstance(getattr(self, name), (int, float)) and 0.0 < getattr(self, name) < math.inf)]
         _fail(problems, "HeadingControl")
+
+    def yaw_rate(self, target_heading: np.ndarray | float, heading: np.ndarray | float) -> np.ndarray:
+        """The yaw-rate command (rad/s) that steers from heading towards target_heading (rad, world; scalars or
+        arrays): the one law both the trainer's env and the controller use."""
+        error = np.angle(np.exp(1j * (np.asarray(target_heading, dtype=float) - heading)))  # wrapped to +-pi
+        return np.clip(self.stiffness * error, -self.max_yaw_rate_radps, self.max_yaw_rate_radps)
 
 
 @dataclass(frozen=True)

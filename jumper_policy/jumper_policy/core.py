@@ -373,9 +373,7 @@ class ControllerCore:
         if v[2] != 0.0 or (v[0] == 0.0 and v[1] == 0.0) or self._held_heading is None:
             self._held_heading = yaw
             return v
-        error = math.remainder(self._held_heading - yaw, math.tau)
-        wz = min(max(hc.stiffness * error, -hc.max_yaw_rate_radps), hc.max_yaw_rate_radps)
-        return np.array([v[0], v[1], wz])
+        return np.array([v[0], v[1], float(hc.yaw_rate(self._held_heading, yaw))])
 
     # -- the control tick ----------------------------------------------------------------------------------------------
     def _damping(self) -> Command:

@@ -386,9 +386,9 @@ class JumperEnv:
     def _heading_control(self, ids: np.ndarray) -> None:
         """Heading control (IsaacLab's heading command): the yaw-rate command steers towards the commanded heading,
         wz = clip(stiffness * wrapped heading error, ang_vel_z range); standing envs keep a zero command."""
-        c = self.cfg.commands
-        err = np.angle(np.exp(1j * (self.command_heading[ids] - heading_yaw(self.backend.base_quat_wxyz[ids]))))
-        wz = np.clip(c.heading_stiffness * err, *c.ang_vel_z_radps)
+        # the law the contract carries to the controller (ControllerCore.policy_velocity_command)
+        law = self.contract.heading_control
+        wz = law.yaw_rate(self.command_heading[ids], heading_yaw(self.backend.base_quat_wxyz[ids]))
         self.command[ids, 2] = np.where(self.command_standing[ids], 0.0, wz)
 
     # ------------------------------------------------------------------------------------------------- step

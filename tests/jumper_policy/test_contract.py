@@ -42,6 +42,17 @@ def test_json_round_trip_is_exact(contract):
     assert again.obs_dim == 3 + 3 + 3 + 12 + 12 + 12 + 6 + 4
 
 
+def test_heading_control_is_a_clipped_feedback_on_the_wrapped_heading_error():
+    import math
+
+    law = HeadingControl(stiffness=0.5, max_yaw_rate_radps=0.4)
+    assert law.yaw_rate(0.3, 0.1) == pytest.approx(0.1)
+    assert law.yaw_rate(3.0, 0.0) == pytest.approx(0.4) and law.yaw_rate(0.0, 3.0) == pytest.approx(-0.4)  # clipped
+    # the short way round: from 3.0 rad to -3.0 rad is +0.28 rad, not -6.0
+    assert law.yaw_rate(-3.0, 3.0) == pytest.approx(0.5 * (math.tau - 6.0))
+    np.testing.assert_allclose(law.yaw_rate(np.array([0.2, -0.2, 2.0]), np.zeros(3)), [0.1, -0.1, 0.4])
+
+
 def test_heading_control_round_trips_and_an_older_contract_without_it_reads_as_none(contract):
     with_heading = dataclasses.replace(contract, heading_control=HeadingControl(0.5, 0.5))
     assert contract_from_json(contract_to_json(with_heading)) == with_heading
