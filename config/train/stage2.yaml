@@ -131,8 +131,9 @@ env:
     # 1 m from the -x edge; a learner that hopped back off it fell for the rest of its episode (session 4, below)
     - {name: out_of_terrain, params: {margin_m: 0.3}}
     - {name: fell_in_pit, params: {min_z_m: -0.3}}   # T5 gap tops at z 0, pits 1 m deep
-# bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
-# iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
+# bf16_autocast: the update's matrix products in bfloat16 where the CPU has AMX / AVX512-BF16 (the Intel Xeon of
+# bench/RESULTS.md: 1.7x faster update, full iteration 58 % -> 66 % of the physics ceiling; ratios within ~1 % of
+# fp32, ppo.py). Elsewhere (the AMD EPYC of later sessions) the update runs in fp32 and the run's log says so.
 ppo: {n_epochs: 5, n_minibatches: 4, clip: 0.2, gamma: 0.99, lam: 0.95, value_coef: 1.0, entropy_coef: 0.01,
       learning_rate: 1.0e-3, schedule: adaptive, desired_kl: 0.01, max_grad_norm: 1.0,
       bf16_autocast: true, critic_on_guide_steps: true,

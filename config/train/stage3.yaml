@@ -159,8 +159,9 @@ env:
 dense_rewards:
   - {name: out_platform, weight: 10.0, params: {distance_m: 3.0}}
   - {name: goal_proximity_exp, weight: 0.5}
-# bf16_autocast: the update's matrix products in bfloat16 on this CPU's AMX units, 1.7x faster update and full
-# iteration 58 % -> 66 % of the physics ceiling (bench/RESULTS.md); ratios stay within ~1 % of fp32 (ppo.py).
+# bf16_autocast: the update's matrix products in bfloat16 where the CPU has AMX / AVX512-BF16 (the Intel Xeon of
+# bench/RESULTS.md: 1.7x faster update, full iteration 58 % -> 66 % of the physics ceiling; ratios within ~1 % of
+# fp32, ppo.py). Elsewhere (the AMD EPYC of later sessions) the update runs in fp32 and the run's log says so.
 # entropy_coef 0.005 from iteration 4368 (0.01 before, rsl_rl's default): the action std had grown from 0.80 at
 # 1400 to 1.20 at 4350, and the mean action reached the goal ~3x as often as the noisy training episodes did
 # (stones level 0: 47 % in probe-guide at 4250 against 13 % in training)
