@@ -150,6 +150,24 @@ def cmd_eval(args) -> int:
     return 0
 
 
+def cmd_snapshots(args) -> int:
+    import shlex
+
+    from .snapshots import evaluate_snapshots, parse_row, write_summary
+
+    rows = [parse_row(r) for r in args.rows]
+    out = args.out or args.run / "snapshot_eval"
+    weights = ("learner",) if args.learner_only else ("learner", "ema")
+    records = evaluate_snapshots(args.run, rows, out, episodes=args.episodes, seed=args.seed,
+                                 latency_ms=args.latency_ms, config=args.config, first_iteration=args.from_iteration,
+                                 weights=weights, on_result=lambda line: print(line, flush=True))
+    command = "jumper-train " + " ".join(shlex.quote(a) for a in args.argv)
+    md, _, png = write_summary(records, rows, out, command, args.seed, args.episodes)
+    print(md.read_text())
+    print(f"wrote {md}, {md.with_suffix('.json')} and {png}")
+    return 0
+
+
 def cmd_probe_guide(args) -> int:
     from .eval import endings_words, parse_levels, probe_guide, tile_words
 
@@ -266,6 +284,24 @@ def main(argv: list[str] | None = None) -> int:
                    help="also write a GIF of one episode on the evaluated terrain at the last level")
     p.add_argument("--video-s", type=float, default=5.0, help="length of that GIF in sim seconds (default 5)")
 
+    p = sub.add_parser("snapshots", help="eval every snapshot of a run at a few rows: table + plot, to pick one",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       epilog="example: jumper-train snapshots runs/stage3 --rows T5_gap:5 T5_gap:9 T6_stones:0 "
+                              "T5_gap:5:2 --latency-ms 0,8\n(T5_gap:5:2: level 5 with the goal 2 m past the strip). "
+                              "Results are kept per snapshot and row:\nrun it again as training goes on and only "
+                              "the new snapshots are evaluated.")
+    p.add_argument("run", type=pathlib.Path, help="run directory (holds snapshots/policy_itNNNNN[_ema].onnx)")
+    p.add_argument("--rows", nargs="+", required=True, metavar="TERRAIN:LEVEL[:GOAL_OFFSET_M]")
+    p.add_argument("--episodes", type=int, default=100, help="episodes per row (default 100)")
+    p.add_argument("--seed", type=int, default=10_000, help="held-out seed (default 10000)")
+    p.add_argument("--latency-ms", type=_latency_range, default=None, metavar="LOW,HIGH",
+                   help="command latency as eval's --latency-ms (default: the config's)")
+    p.add_argument("--config", help="stage YAML (default config/train/stage<N>.yaml, as eval)")
+    p.add_argument("--from", dest="from_iteration", type=int, default=0, metavar="ITERATION",
+                   help="only snapshots from this iteration on")
+    p.add_argument("--learner-only", action="store_true", help="skip the moving-average snapshots (_ema)")
+    p.add_argument("--out", type=pathlib.Path, help="results folder (default <run>/snapshot_eval)")
+
     p = sub.add_parser("probe-guide", help="an earlier stage's policy alone in a later stage's env: can it guide?")
     p.add_argument("guide", help="policy .onnx (or checkpoint .pt) of an earlier stage")
     p.add_argument("--stage", type=int, choices=(1, 2, 3), required=True, help="the stage whose env it runs in")
@@ -321,9 +357,9 @@ def main(argv: list[str] | None = None) -> int:
                         "not under models/policies/")
 
     args = parser.parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)  # as typed, for the reports that name their command
     handlers = {"stage": cmd_stage, "pipeline": cmd_pipeline, "export": cmd_export, "eval": cmd_eval, "card": cmd_card,
-                "probe-guide": cmd_probe_guide,
-                "sim2sim": cmd_sim2sim}
+                "probe-guide": cmd_probe_guide, "snapshots": cmd_snapshots, "sim2sim": cmd_sim2sim}
     try:
         return handlers[args.command](args)
     except (ValueError, FileNotFoundError) as exc:
