@@ -153,7 +153,7 @@ def plot_snapshots(records: list[dict[str, Any]], rows: list[Row], path: str | p
         ax.set_xlabel("iteration")
         ax.set_ylim(0, 102)
         ax.grid(alpha=0.3)
-    axes[0][0].set_ylabel("goal reached and held (%)")
+    axes[0][0].set_ylabel("success (%)")
     axes[0][0].legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     path = pathlib.Path(path)
