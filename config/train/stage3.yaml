@@ -71,7 +71,10 @@ env:
   # (terminations: goal_reached hold_s). Up to 9714 the episode ended on entering the strip, as the paper: the
   # learner dived into it at ~2 m/s with the body pitched past vertical, and after the goal (a robot does not end)
   # it fell within 0.5 s in 8 of 8 sim2sim starts, with the policy itself or the stage-2 guide taking over.
-  terrain: {kinds: [T5_gap, T6_stones], seed: 0, stones_2d: true,
+  # kind_weights [1, 2] (session 18, from iteration 16000; equal shares before): two thirds of the envs on T6. From
+  # 10000 to 16000 the 256 T6 envs sat at floor-depth levels 0-2 (mean level 0.3, ~30 % of their training episodes
+  # held the goal) while the 256 T5 envs held 90-99 % of levels 1-8 in eval
+  terrain: {kinds: [T5_gap, T6_stones], kind_weights: [1, 2], seed: 0, stones_2d: true,
             params: {tile_size_x_m: 11.0, tile_size_y_m: 4.0, collision: boxes,
                      goal_length_m: 2.0,
                      gap: {start_platform_m: 4.0, gap_m: [[0, 0.05], [1, 0.10], [5, 0.10], [9, 0.30]],

@@ -219,3 +219,51 @@ def test_an_env_moved_to_another_kind_on_resume_starts_its_curriculum_afresh(rep
     assert (env.curriculum.levels[moved] == 0).all() and (env.curriculum.success_streak[moved] == 0).all()
     assert (env.curriculum.levels[~moved] == 6).all() and (env.curriculum.success_streak[~moved] == 1).all()
     assert f"{int(moved.sum())} envs on a new kind" in env.resume_note
+
+
+def test_stage3_resumed_with_kind_weights_moves_envs_onto_the_stones(repo_root, small_config):
+    """stones_2d (stage 3): kind weights [1, 2] on resume put ~2/3 of the envs on T6 (7 of 12). An env moved onto the
+    stones gets the stone size axis and starts both axes afresh; one moved off them loses the axis; the next
+    episode of each starts on its new kind's tile. Changing the kinds themselves is refused (the 2-D playground's
+    columns follow them)."""
+    import dataclasses
+
+    import numpy as np
+    import pytest
+
+    from jumper_train.env import JumperEnv
+
+    cfg = small_config(repo_root, 3, n_envs=12)
+    env_cfg = dataclasses.replace(cfg.env, randomization=dataclasses.replace(cfg.env.randomization, enabled=False),
+                                  terrain=dataclasses.replace(cfg.env.terrain, kind_weights=()))
+    assert env_cfg.terrain.stones_2d and env_cfg.terrain.kinds == ("T5_gap", "T6_stones")
+    old = JumperEnv(env_cfg, 3, seed=0)
+    old.reset()
+    stones = old._stones_kind
+    old.curriculum.levels[:] = np.where(old.kind_ids[:, None] == stones, [[7, 6]], [[8, 0]])
+    state = old.state_dict()
+
+    weighted = dataclasses.replace(env_cfg, terrain=dataclasses.replace(env_cfg.terrain, kind_weights=(1.0, 2.0)))
+    env = JumperEnv(weighted, 3, seed=0)
+    env.load_state_dict(state)
+    assert np.bincount(env.kind_ids, minlength=2).tolist() == [5, 7]
+    assert env.resume_note.startswith("terrain kind weights changed on resume (weights [] -> [1.0, 2.0])")
+    assert "T6_stones 58%" in env.resume_note
+    np.testing.assert_array_equal(env.curriculum.active[:, 1], env.kind_ids == stones)
+    moved = env.kind_ids != old.kind_ids
+    kept = ~moved
+    assert moved.any()
+    init = env_cfg.curriculum.init_max_level
+    assert (env.curriculum.levels[moved] <= init).all()
+    assert (env.curriculum.levels[moved & (env.kind_ids != stones), 1] == 0).all()  # off the stones: no size axis
+    np.testing.assert_array_equal(env.curriculum.levels[kept], old.curriculum.levels[kept])
+    env.reset()
+    rows, cols = env._tiles(np.arange(env.n))
+    on_stones = cols >= env._first_stones_column
+    np.testing.assert_array_equal(on_stones, env.kind_ids == stones)
+    np.testing.assert_array_equal(env.origin_w[:, :2], env.playground.origins_xy_m[rows, cols])
+
+    grown = dataclasses.replace(env_cfg, terrain=dataclasses.replace(env_cfg.terrain, kinds=("T5_gap", "T6_stones",
+                                                                                              "T3_rough")))
+    with pytest.raises(ValueError, match="not supported with stones_2d"):
+        JumperEnv(grown, 3, seed=0).load_state_dict(state)
