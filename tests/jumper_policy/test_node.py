@@ -159,7 +159,10 @@ def test_use_sim_time_ticks_on_the_sim_clock(launcher, contract, tmp_path, contr
         start = len(robot.commands)
         time.sleep(2.0)
         window = [m for _, m in robot.commands[start:]]
-        assert 35 <= len(window) <= 60, f"{len(window)} commands in 2 s of wall time at half speed"
+        # the rate is read off the stamps (sim time); the count shows the ticks follow the sim clock, not the wall's
+        # (at wall rate: ~100), and that commands keep coming: a starved 2-core machine (training, evals and the
+        # test suite at once) delivered 17 of the 50
+        assert 10 <= len(window) <= 60, f"{len(window)} commands in 2 s of wall time at half speed"
         stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in window])
         assert abs(np.median(np.diff(stamps)) - 0.02) < 0.002
         assert stamps[-1] <= robot.sim_time_s + 0.05  # stamped with sim time, not wall time
