@@ -30,14 +30,18 @@ from .pretrained import init_from_pretrained
 from .storage import RolloutStorage
 
 
-def kind_success_stats(episodes: list[dict], kinds: tuple[str, ...]) -> dict[str, float]:
+def kind_success_stats(episodes: list[dict], kinds: tuple[str, ...], endings: tuple[str, ...] = ()) -> dict[str, float]:
     """Per terrain kind, the success of its finished episodes (success_kind/<kind>) and of those among them with a
-    moving command (success_moving_kind/<kind>): a zero-command episode passes by standing, on a gap tile too."""
+    moving command (success_moving_kind/<kind>): a zero-command episode passes by standing, on a gap tile too.
+    With `endings` (termination names), the share of the kind's episodes each ended (ended_kind/<kind>/<name>;
+    several may end one episode): what the robots on one kind fail at."""
     stats = {}
     for kind in kinds:
         done = [e for e in episodes if e["kind"] == kind]
         if done:
             stats[f"success_kind/{kind}"] = float(np.mean([e["success"] for e in done]))
+            for name in endings:
+                stats[f"ended_kind/{kind}/{name}"] = float(np.mean([name in e["ended_by"] for e in done]))
         moving = [e["success"] for e in done if not e.get("standing", False)]
         if moving:
             stats[f"success_moving_kind/{kind}"] = float(np.mean(moving))
@@ -182,7 +186,7 @@ class Runner:
                 if not np.any(env.kind_ids == k):  # fewer envs than kinds
                     continue
                 stats[f"curriculum_kind/{kind}"] = float(env.curriculum.level[env.kind_ids == k].mean())
-            stats.update(kind_success_stats(episodes, kinds))
+            stats.update(kind_success_stats(episodes, kinds, tuple(env.terminations.names) + ("time_out",)))
         stats.update({f"reward/{k}": v / cfg.jumpstart.patch_len for k, v in term_sums.items()})
         if episodes:
             stats["episode/count"] = float(len(episodes))

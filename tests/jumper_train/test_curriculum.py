@@ -157,3 +157,15 @@ def test_per_kind_success_also_counts_the_moving_episodes_alone():
     assert stats["success_moving_kind/T5_gap"] == pytest.approx(1 / 4)
     assert stats["success_kind/T3_rough"] == 1.0 and "success_moving_kind/T3_rough" not in stats
     assert not any("T4_slope" in key for key in stats)  # no episode finished there
+
+
+def test_per_kind_endings_share_the_kinds_episodes():
+    from jumper_train.runner import kind_success_stats
+
+    episodes = ([{"kind": "T6_stones", "success": False, "ended_by": ["illegal_contact", "bad_orientation"]}] * 2
+                + [{"kind": "T6_stones", "success": True, "ended_by": ["goal_reached"]}] * 2
+                + [{"kind": "T5_gap", "success": False, "ended_by": ["time_out"]}])
+    stats = kind_success_stats(episodes, ("T5_gap", "T6_stones"), ("illegal_contact", "goal_reached", "time_out"))
+    assert stats["ended_kind/T6_stones/illegal_contact"] == 0.5 and stats["ended_kind/T6_stones/goal_reached"] == 0.5
+    assert stats["ended_kind/T6_stones/time_out"] == 0.0 and stats["ended_kind/T5_gap/time_out"] == 1.0
+    assert "ended_kind/T5_gap/bad_orientation" not in stats  # only the endings asked for
