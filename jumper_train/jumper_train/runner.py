@@ -253,6 +253,9 @@ class Runner:
             else:
                 self.actor_ema = self._fresh_actor_ema()
                 print("resume: the checkpoint has no actor EMA; it starts from the resumed weights", flush=True)
+        elif ckpt.get("actor_ema") is not None:
+            print("resume: actor_ema_decay is 0, so the checkpoint's moving average of the actor is dropped "
+                  "(it is no longer updated, saved or exported)", flush=True)
         self.iteration = int(ckpt["iteration"])
         self.env_steps = int(ckpt["env_steps"])
         self.obs, self.critic_obs = self.env.load_state_dict(ckpt["env"])

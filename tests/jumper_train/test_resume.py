@@ -57,6 +57,9 @@ def test_resume_keeps_the_actor_ema_or_starts_it_at_the_resumed_weights(repo_roo
     for key, value in c.policy.policy_module().state_dict().items():
         assert torch.equal(c.actor_ema.state_dict()[key], value), key
     assert "no actor EMA; it starts from the resumed weights" in capsys.readouterr().out
+    # the other way round: a run resumed without the average from a checkpoint that has one says it drops it
+    off = Runner(dataclasses.replace(cfg, actor_ema_decay=0.0), tmp_path / "e", resume=str(ckpt), progress=False)
+    assert off.actor_ema is None and "moving average of the actor is dropped" in capsys.readouterr().out
     from jumper_train.config import ConfigError
     for bad in (1.0, -0.1):
         with pytest.raises(ConfigError, match="actor_ema_decay"):
