@@ -157,7 +157,7 @@ def cmd_snapshots(args) -> int:
 
     rows = [parse_row(r) for r in args.rows]
     out = args.out or args.run / "snapshot_eval"
-    weights = ("learner",) if args.learner_only else ("learner", "ema")
+    weights = ("learner",) if args.learner_only else ("ema",) if args.ema_only else ("learner", "ema")
     records = evaluate_snapshots(args.run, rows, out, episodes=args.episodes, seed=args.seed,
                                  latency_ms=args.latency_ms, config=args.config, first_iteration=args.from_iteration,
                                  weights=weights, on_result=lambda line: print(line, flush=True))
@@ -299,7 +299,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--config", help="stage YAML (default config/train/stage<N>.yaml, as eval)")
     p.add_argument("--from", dest="from_iteration", type=int, default=0, metavar="ITERATION",
                    help="only snapshots from this iteration on")
-    p.add_argument("--learner-only", action="store_true", help="skip the moving-average snapshots (_ema)")
+    only = p.add_mutually_exclusive_group()
+    only.add_argument("--learner-only", action="store_true", help="skip the moving-average snapshots (_ema)")
+    only.add_argument("--ema-only", action="store_true", help="only the moving-average snapshots (_ema)")
     p.add_argument("--out", type=pathlib.Path, help="results folder (default <run>/snapshot_eval)")
 
     p = sub.add_parser("probe-guide", help="an earlier stage's policy alone in a later stage's env: can it guide?")

@@ -88,5 +88,10 @@ def test_the_command_evaluates_a_real_runs_snapshots(repo_root, tmp_path, small_
     assert all(0.0 <= s["success_pct"]["flat L0"] <= 100.0 for s in summary["snapshots"])
     assert summary["command"] == "jumper-train snapshots " + str(tmp_path / "run") + \
         " --rows flat:0 --episodes 2 --seed 3"
+    assert main(["snapshots", str(tmp_path / "run"), "--rows", "flat:0", "--episodes", "2", "--seed", "3",
+                 "--ema-only"]) == 0
+    summary = json.loads((tmp_path / "run" / "snapshot_eval" / "snapshots.json").read_text())
+    assert [(s["iteration"], s["weights"]) for s in summary["snapshots"]] == [(2, "ema")]
+    capsys.readouterr()
     assert main(["snapshots", str(tmp_path / "run"), "--rows", "flat"]) == 2
     assert "expected TERRAIN:LEVEL" in capsys.readouterr().err
