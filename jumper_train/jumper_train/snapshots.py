@@ -9,6 +9,7 @@ goes on) evaluates only the new snapshots.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import math
 import pathlib
@@ -78,7 +79,8 @@ def evaluate_snapshots(run_dir: str | pathlib.Path, rows: list[Row], out_dir: st
                        evaluate: Callable[..., dict[str, Any]] | None = None,
                        on_result: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
     """Every snapshot at every row; a kept result is reused when it was asked for with the same seed, episodes,
-    latency and config. Returns one record per snapshot: iteration, weights, policy, success per row label.
+    latency and config, and that config's env section is still what it was (a terrain ramp edited in the stage
+    YAML is another eval under the same file name). Returns one record per snapshot: iteration, weights, policy, success per row label.
     evaluate: jumper_train.eval.evaluate unless given (tests pass a stand-in to count the calls)."""
     if evaluate is None:
         from .eval import evaluate as run_eval
@@ -91,17 +93,18 @@ def evaluate_snapshots(run_dir: str | pathlib.Path, rows: list[Row], out_dir: st
                                 f"{first_iteration}")
     asked = {"seed": seed, "episodes": episodes, "latency_ms": None if latency_ms is None else list(latency_ms),
              "config": config}
+    env_sha = {row: env_fingerprint(run_dir, config, row, seed, episodes, latency_ms) for row in rows}
     records = []
     for iteration, kind, path in snaps:
         record: dict[str, Any] = {"iteration": iteration, "weights": kind, "policy": str(path), "success_pct": {}}
         for row in rows:
             kept = out / path.stem / f"{row.slug}.json"
             result = json.loads(kept.read_text()) if kept.is_file() else None
-            if result is None or result.get("asked") != asked:
+            if result is None or result.get("asked") != {**asked, "env_sha": env_sha[row]}:
                 result = run_eval(path, terrain=row.terrain, level=row.level, episodes=episodes, config=config,
                                   seed=seed, goal_offset_m=row.goal_offset_m, latency_ms=latency_ms)
                 result.pop("per_episode", None)
-                result["asked"] = asked
+                result["asked"] = {**asked, "env_sha": env_sha[row]}
                 kept.parent.mkdir(parents=True, exist_ok=True)
                 tmp = kept.with_name(f".{kept.name}.tmp")
                 tmp.write_text(json.dumps(result, indent=1, default=_plain))
@@ -112,6 +115,26 @@ def evaluate_snapshots(run_dir: str | pathlib.Path, rows: list[Row], out_dir: st
             record.setdefault("action_latency_ms", result.get("action_latency_ms"))
         records.append(record)
     return records
+
+
+def env_fingerprint(run_dir: str | pathlib.Path, config: str | None, row: Row, seed: int, episodes: int,
+                    latency_ms: tuple[float, float] | None) -> str | None:
+    """sha256 (16 hex digits) of the env that eval builds for this row (eval.task_env_config) from `config`, or
+    from the stage's default config/train/stage<N>.yaml as eval picks it (N from the run's config.json). None when
+    neither is known (a run folder without config.json and no --config). Training-only settings that eval
+    replaces (kind weights, the curriculum) do not count; a terrain ramp does."""
+    from .config import load_train_config
+    from .eval import CONFIG_DIR, task_env_config
+
+    if config is None:
+        run_config = pathlib.Path(run_dir) / "config.json"
+        if not run_config.is_file():
+            return None
+        config = CONFIG_DIR / f"stage{json.loads(run_config.read_text())['stage']}.yaml"
+    env = task_env_config(load_train_config(config).env, row.terrain, row.level, seed, episodes,
+                          goal_offset_m=row.goal_offset_m, latency_ms=latency_ms)
+    text = json.dumps(dataclasses.asdict(env), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def _plain(x: Any) -> Any:

@@ -95,3 +95,44 @@ def test_the_command_evaluates_a_real_runs_snapshots(repo_root, tmp_path, small_
     capsys.readouterr()
     assert main(["snapshots", str(tmp_path / "run"), "--rows", "flat"]) == 2
     assert "expected TERRAIN:LEVEL" in capsys.readouterr().err
+
+
+def test_a_kept_result_is_evaluated_again_when_the_configs_env_changed(tmp_path, repo_root):
+    """The same --config path with a terrain ramp edited is another eval; a comment or the training's kind
+    weights edited are not (eval replaces those)."""
+    import re
+    import shutil
+
+    run = _fake_run(tmp_path, ["policy_it00100.onnx"])
+    config = tmp_path / "stage3.yaml"
+    shutil.copyfile(repo_root / "config" / "train" / "stage3.yaml", config)
+    calls = []
+
+    def stand_in(path, terrain, level, episodes, config, seed, goal_offset_m, latency_ms):
+        calls.append(path.name)
+        return {"success_pct": {"mean": 50.0}}
+
+    def run_once():
+        evaluate_snapshots(run, [Row("T6_stones", 0)], tmp_path / "out", episodes=4, config=str(config),
+                           evaluate=stand_in)
+
+    run_once()
+    text = config.read_text()
+    config.write_text("# a comment\n" + re.sub(r"kind_weights: \[[^]]*\]", "kind_weights: [3, 1]", text))
+    run_once()
+    assert len(calls) == 1
+    edited = re.sub(r"stone_size_m: \[\[0, [0-9.]+\]", "stone_size_m: [[0, 0.77]", text)
+    assert edited != text
+    config.write_text(edited)
+    run_once()
+    assert len(calls) == 2
+    # without --config: the stage's default config, the stage read from the run's config.json
+    from jumper_train.snapshots import env_fingerprint
+
+    row = Row("T6_stones", 0)
+    assert env_fingerprint(run, None, row, 1, 4, None) is None
+    (run / "config.json").write_text(json.dumps({"stage": 3}))
+    default = str(repo_root / "config" / "train" / "stage3.yaml")
+    assert env_fingerprint(run, None, row, 1, 4, None) == env_fingerprint(run, default, row, 1, 4, None)
+    assert env_fingerprint(run, default, row, 1, 4, None) != env_fingerprint(run, str(config), row, 1, 4, None)
+    assert env_fingerprint(run, default, row, 1, 4, None) != env_fingerprint(run, default, row, 2, 4, None)
