@@ -79,8 +79,9 @@ def evaluate_snapshots(run_dir: str | pathlib.Path, rows: list[Row], out_dir: st
                        evaluate: Callable[..., dict[str, Any]] | None = None,
                        on_result: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
     """Every snapshot at every row; a kept result is reused when it was asked for with the same seed, episodes,
-    latency and config, and that config's env section is still what it was (a terrain ramp edited in the stage
-    YAML is another eval under the same file name). Returns one record per snapshot: iteration, weights, policy, success per row label.
+    latency and config, and the env eval builds from that config for the row is still the same (a terrain ramp
+    edited in the stage YAML is another eval under the same file name: env_fingerprint). Returns one record per
+    snapshot: iteration, weights, policy, success per row label.
     evaluate: jumper_train.eval.evaluate unless given (tests pass a stand-in to count the calls)."""
     if evaluate is None:
         from .eval import evaluate as run_eval
