@@ -66,14 +66,19 @@ env:
   # the shallower floors, as the trenches are its 10 cm gap. Before, levels 6-9 were 22.5-60 cm (12.5 cm per
   # level): at 7750 the learner crossed 94 % of level 5 and none of level 6 (32 of 32 fell at the first gap), and
   # the stone spacing (stone and entry gaps) grew with the floor depth, so the paper's level-0 spacing over the pit
-  # was never trained. The stone size is its own curriculum axis here (stones_2d): 50 cm at size levels 0-5 now.
+  # was never trained. The stone size is its own curriculum axis here (stones_2d): 50 cm at size levels 0-5 then.
   # Session 12 (from iteration 9714): 11 m tiles with a 2 m goal strip (was 10 m, 1 m), where the robot must stay
   # (terminations: goal_reached hold_s). Up to 9714 the episode ended on entering the strip, as the paper: the
   # learner dived into it at ~2 m/s with the body pitched past vertical, and after the goal (a robot does not end)
   # it fell within 0.5 s in 8 of 8 sim2sim starts, with the policy itself or the stage-2 guide taking over.
   # kind_weights [1, 2] (session 18, from iteration 16000; equal shares before): two thirds of the envs on T6. From
   # 10000 to 16000 the 256 T6 envs sat at floor-depth levels 0-2 (mean level 0.3, ~30 % of their training episodes
-  # held the goal) while the 256 T5 envs held 90-99 % of levels 1-8 in eval
+  # held the goal) while the 256 T5 envs held 90-99 % of levels 1-8 in eval. In 800 iterations T6 did not move
+  # (its envs at floor levels 0 / 1 / 2 in 112 / 184 / 42 of 340, eval at level 0 59-69 %).
+  # Stone sizes 1.0 -> 0.5 m over size levels 0-5 (session 18, from iteration ~16800; 0.5 m at each before): the
+  # size axis was six copies of one terrain, so half the T6 promotions and demotions changed nothing, and the
+  # falls follow a foot in a slit (eval/stones/README.md): 1 m stones have half the slits. Levels 5-9 are as
+  # before, so eval's T6 level 5 is still the paper's level 0; eval's levels 0-4 have the bigger stones.
   terrain: {kinds: [T5_gap, T6_stones], kind_weights: [1, 2], seed: 0, stones_2d: true,
             params: {tile_size_x_m: 11.0, tile_size_y_m: 4.0, collision: boxes,
                      goal_length_m: 2.0,
@@ -81,7 +86,7 @@ env:
                            pit_depth_m: &trench_depth [[0, 0.05], [1, 0.10], [2, 0.30], [3, 0.50], [4, 0.75],
                                                        [5, 1.0], [9, 1.0]]},
                      stones: {start_platform_m: 4.0, pit_depth_m: *trench_depth,   # the same depth ramp
-                              stone_size_m: [[0, 0.50], [5, 0.50], [9, 0.30]],
+                              stone_size_m: [[0, 1.0], [5, 0.50], [9, 0.30]],
                               stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]],
                               entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]}}}
   # solved_to_random_level (session 16, from iteration 13750): an env that succeeds twice at T5 level 9 moves to a
