@@ -20,6 +20,6 @@ terrain:
   stones:
     start_platform_m: 4.0
     pit_depth_m: *trench_depth   # the same depth ramp
-    stone_size_m: [[0, 0.50], [5, 0.50], [9, 0.30]]
+    stone_size_m: [[0, 1.0], [5, 0.50], [9, 0.30]]   # 1 m stones at level 0 since session 18
     stone_gap_m: [[0, 0.05], [5, 0.05], [9, 0.13]]
     entry_gap_m: [[0, 0.10], [5, 0.10], [9, 0.30]]
