@@ -510,7 +510,10 @@ def test_course_files_by_stage(repo_root):
                              (stage3.stones.stone_gap_m, paper.stones.stone_gap_m),
                              (stage3.stones.entry_gap_m, paper.stones.entry_gap_m)):
             assert T.level_value(ours, 5 + k) == pytest.approx(T.level_value(theirs, k))
-            assert T.level_value(ours, k) == pytest.approx(T.level_value(theirs, 0)) or ours is stage3.gap.gap_m
+            if ours is stage3.stones.stone_size_m:  # bigger stones at the easy levels (session 18): 1.0 -> 0.6 m
+                assert T.level_value(ours, k) == pytest.approx(1.0 - 0.1 * k)
+            else:
+                assert T.level_value(ours, k) == pytest.approx(T.level_value(theirs, 0)) or ours is stage3.gap.gap_m
         assert T.level_value(stage3.gap.pit_depth_m, 5 + k) == T.level_value(stage3.stones.pit_depth_m, 5 + k) == 1.0
     assert T.level_value(stage3.gap.gap_m, 0) == pytest.approx(0.05)  # the 5 x 5 cm trench
     assert T.level_value(stage3.gap.pit_depth_m, 0) == pytest.approx(0.05)
