@@ -8,6 +8,7 @@ sleeps to the next deadline holds the rate. Under use_sim_time the deadlines are
 from __future__ import annotations
 
 import array
+import functools
 import json
 import os
 import pathlib
@@ -37,9 +38,10 @@ BUILTIN_PARAMETERS = ROS_PARAMETERS | {"start_type_description_service"}
 def _guarded(callback):
     """Subscription/service callbacks never take the node down: an unexpected error is logged and counted."""
 
-    def run(self, *args):
+    @functools.wraps(callback)  # keeps the signature: rclpy passes MessageInfo to a callback that takes it
+    def run(self, *args, **kwargs):
         try:
-            return callback(self, *args)
+            return callback(self, *args, **kwargs)
         except Exception as exc:  # the core rejects bad input itself; this is for what nobody foresaw
             self._callback_errors += 1
             n = self._callback_errors
@@ -50,7 +52,6 @@ def _guarded(callback):
                 return args[-1]
             return None
 
-    run.__name__ = callback.__name__
     return run
 
 
@@ -111,12 +112,16 @@ class ControllerNode(Node):
         self.cmd_pub = self.create_publisher(JointCommand, t.joint_command, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self.status_pub = self.create_publisher(ControllerStatus, t.controller_status, 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, t.diagnostics, 10)
-        sensor = qos_profile_sensor_data
-        self.create_subscription(JointState, t.joint_states, self._on_joint_state, sensor)
-        self.create_subscription(Imu, t.imu, self._on_imu, sensor)
-        self.create_subscription(HeightMap, t.height_body, lambda m: self._on_heightmap(m, "height_body"), sensor)
-        self.create_subscription(HeightMap, t.height_foot, lambda m: self._on_heightmap(m, "height_foot"), sensor)
-        self.create_subscription(Odometry, t.odom, self._on_odom, sensor)
+        sensor = qos_profile_sensor_data  # their callbacks take the MessageInfo too: see _received_s
+        self.sensor_subscriptions = [
+            self.create_subscription(JointState, t.joint_states, self._on_joint_state, sensor),
+            self.create_subscription(Imu, t.imu, self._on_imu, sensor),
+            self.create_subscription(HeightMap, t.height_body, functools.partial(self._on_heightmap, region="height_body"),
+                                     sensor),
+            self.create_subscription(HeightMap, t.height_foot, functools.partial(self._on_heightmap, region="height_foot"),
+                                     sensor),
+            self.create_subscription(Odometry, t.odom, self._on_odom, sensor),
+        ]
         self.create_subscription(Twist, t.cmd_vel, self._on_cmd_vel, 10)
         self.create_subscription(PoseStamped, t.goal_pose, self._on_goal, 10)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -163,6 +168,22 @@ class ControllerNode(Node):
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _received_s(self, info) -> float:
+        """When the middleware received a sensor message, on the node's clock: what staleness is measured from.
+
+        The callback's own time would make a message that waited in the queue look fresh: a controller whose
+        Python threads stalled for a second behind a sensor source that died meanwhile then ran the policy on that
+        second-old state for one more staleness limit (seen in CI when sim_node was killed). On the wall clock
+        the middleware's receipt stamp (system clock, the same clock) is used as it is. Under use_sim_time it is
+        not: the ROS clock stops and runs with the simulator, a wall-time wait does not map onto it, and a dead
+        simulator stops the clock, which trips the controller by itself (sim_clock_timeout_s).
+        """
+        now = self._now_s()
+        received_ns = info.get("received_timestamp", 0) if isinstance(info, dict) else 0
+        if self._sim_time or not received_ns:
+            return now
+        return now - max(0.0, (time.time_ns() - received_ns) * 1e-9)
+
     # -- subscriptions ------------------------------------------------------------------------------------------------
     def _log_rejection(self, source: str, reason: str | None) -> None:
         if reason is None:
@@ -173,34 +194,34 @@ class ControllerNode(Node):
             self.get_logger().warning(f"rejected input ({n} so far from {source}): {reason}")
 
     @_guarded
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state(self, msg: JointState, info: dict) -> None:
         with self._lock:
-            reason = self.core.on_joint_state(msg.name, msg.position, msg.velocity, self._now_s(),
+            reason = self.core.on_joint_state(msg.name, msg.position, msg.velocity, self._received_s(info),
                                               stamp_s=_seconds(msg.header.stamp))
         self._log_rejection("joint_states", reason)
 
     @_guarded
-    def _on_imu(self, msg: Imu) -> None:
+    def _on_imu(self, msg: Imu, info: dict) -> None:
         o, w = msg.orientation, msg.angular_velocity
         with self._lock:
-            reason = self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), self._now_s(),
+            reason = self.core.on_imu((o.x, o.y, o.z, o.w), (w.x, w.y, w.z), self._received_s(info),
                                       stamp_s=_seconds(msg.header.stamp))
         self._log_rejection("imu", reason)
 
     @_guarded
-    def _on_heightmap(self, msg: HeightMap, region: str) -> None:
+    def _on_heightmap(self, msg: HeightMap, info: dict, region: str) -> None:
         p = msg.origin.position
         with self._lock:
             reason = self.core.on_heightmap(
-                region, msg.rows, msg.cols, msg.resolution, (p.x, p.y), msg.heights, self._now_s(), msg.region
+                region, msg.rows, msg.cols, msg.resolution, (p.x, p.y), msg.heights, self._received_s(info), msg.region
             )
         self._log_rejection(region, reason)
 
     @_guarded
-    def _on_odom(self, msg: Odometry) -> None:
+    def _on_odom(self, msg: Odometry, info: dict) -> None:
         p, o, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
         with self._lock:  # nav_msgs/Odometry's twist is in child_frame_id (the base): already body frame
-            reason = self.core.on_odom((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), (v.x, v.y, v.z), self._now_s())
+            reason = self.core.on_odom((p.x, p.y, p.z), (o.x, o.y, o.z, o.w), (v.x, v.y, v.z), self._received_s(info))
         self._log_rejection("odom", reason)
 
     @_guarded

@@ -299,3 +299,46 @@ def test_use_sim_time_damps_when_the_sim_clock_stops(launcher, contract, tmp_pat
         launcher.check_alive()
     finally:
         robot.close()
+
+
+def test_a_message_that_waited_in_the_queue_is_as_old_as_its_receipt(robot, tmp_path, contract_factory,
+                                                                     linear_policy_writer):
+    """Staleness counts from when the middleware received a sensor message, not from when its callback ran.
+
+    The controller's Python threads stall (here: nobody spins it) while the robot publishes and then goes quiet;
+    the middleware has queued the last messages meanwhile. When the callbacks run, that state is as old as the
+    stall, and the first tick trips stale instead of running the policy on it (CI saw ten POLICY commands from a
+    sim killed one second before, after such a stall).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.subscription import Subscription
+
+    from jumper_policy.node import ControllerNode
+
+    path = tmp_path / "policy.onnx"
+    linear_policy_writer(path, _flat_contract(contract_factory))
+    node = ControllerNode(start_loop=False, parameter_overrides=[Parameter("policy_path", value=str(path))])
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        assert all(s._callback_type is Subscription.CallbackType.WithMessageInfo for s in node.sensor_subscriptions)
+        deadline = time.monotonic() + 20.0
+        while "imu" not in node.core.latest.rx_s or "joint_states" not in node.core.latest.rx_s:
+            assert time.monotonic() < deadline, "no sensor message reached the controller within 20 s"
+            executor.spin_once(timeout_sec=0.05)
+        time.sleep(0.2)  # stalled: the robot's messages queue up
+        robot.sending = False
+        quiet_since = time.time()
+        time.sleep(0.6)
+        for _ in range(50):  # the stall ends: the queued messages are taken
+            executor.spin_once(timeout_sec=0.0)
+        now = node.get_clock().now().nanoseconds * 1e-9
+        ages = {k: now - node.core.latest.rx_s[k] for k in ("joint_states", "imu")}
+        assert all(age >= now - quiet_since - 0.05 for age in ages.values()), (ages, now - quiet_since)
+        trip = node.core.supervisor.check_stale(now, node.core.latest.rx_s, ["joint_states", "imu"],
+                                                node.core.control_period_s)
+        assert trip is not None and "joint_states" in trip.reason and "imu" in trip.reason, trip
+    finally:
+        executor.shutdown()
+        node.destroy_node()
