@@ -20,7 +20,7 @@ env:
   # the ROS loop delivers a command ~3 ms after its sensors (bench_controller); a stage-0 policy trained at 0 ms fell
   # in 1/3 of closed-loop starts at 3-4 ms (jumper-train sim2sim). Drawn per episode: 0, 4, 8 or 12 ms (up to
   # 13875: 0, 4 or 8). In sim2sim at T5 level 5 (10 starts per row), 13875 held the goal in 100 / 100 / 90 / 50 % at
-  # 0 / 3 / 6 / 10 ms and 13750 in 100 / 80 / 60 / 40 %; the shipped 10604 in 100 % of each. The ROS loop's command
+  # 0 / 3 / 6 / 10 ms and 13750 in 100 / 80 / 60 / 40 %; 10604 (shipped then) in 100 % of each. The ROS loop's command
   # comes ~3 ms after its sensors, and its ticks jitter by 4-8 ms.
   action_latency_s: [0.0, 0.012]
   action_scale: 0.3

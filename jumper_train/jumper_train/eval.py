@@ -43,7 +43,8 @@ from jumper_sim.terrain import N_LEVELS
 from .config import load_train_config
 
 METRICS = ("R_rear", "R_front", "P_base", "P_mono", "T_vel", "T_reach", "H_hold")
-CONFIG_DIR = pathlib.Path(__file__).resolve().parents[2] / "config" / "train"
+REPO = pathlib.Path(__file__).resolve().parents[2]
+CONFIG_DIR = REPO / "config" / "train"
 MAX_EVAL_ENVS = 512
 # The two flat tasks of stage 1 differ by their command (paper Sec. V): T1 balancing holds still on the stance foot
 # (every command zero), T2 upward hopping tracks the stage's velocity commands, which one foot can only do by hopping
@@ -244,7 +245,7 @@ def _display_path(path: pathlib.Path) -> str:
     """The path relative to the repository when it is inside it (reports stay the same across checkouts)."""
     resolved = path.resolve()
     try:
-        return str(resolved.relative_to(CONFIG_DIR.parents[1]))
+        return str(resolved.relative_to(REPO))
     except ValueError:
         return str(resolved)
 

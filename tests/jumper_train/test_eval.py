@@ -234,7 +234,7 @@ def test_endings_count_the_terminations_and_name_an_illegal_contacts_bodies():
 
 
 def test_the_paper_ramps_eval_config_is_the_shipped_policys_without_our_ramps(repo_root):
-    """eval/paper/stage3_paper_ramps_hold.yaml (the paper rows of the card) is the config the shipped stage-3
+    """eval/paper/stage3_paper_ramps_it17250.yaml (the paper rows of the card) is the config the shipped stage-3
     checkpoint trained under with the paper's Table IV levels: only the trench ramps and the stones' ramps are
     dropped. (config/train/stage3.yaml goes on ahead of the shipped policy while training continues.)"""
     import dataclasses
@@ -245,7 +245,7 @@ def test_the_paper_ramps_eval_config_is_the_shipped_policys_without_our_ramps(re
 
     ckpt = torch.load(repo_root / "models/policies/stage3/checkpoint.pt", map_location="cpu", weights_only=False)
     ours = train_config_from_dict(ckpt["config"])
-    paper = load_train_config(repo_root / "models/policies/stage3/eval/paper/stage3_paper_ramps_hold.yaml")
+    paper = load_train_config(repo_root / "models/policies/stage3/eval/paper/stage3_paper_ramps_it17250.yaml")
     mine = dict(ours.env.terrain.params)
     mine["gap"] = {"start_platform_m": mine["gap"]["start_platform_m"]}
     mine["stones"] = {"start_platform_m": mine["stones"]["start_platform_m"]}
@@ -285,12 +285,21 @@ def test_eval_goals_sit_at_the_strip_unless_an_offset_is_asked_for(repo_root, sm
 
 
 def test_a_shipped_policy_is_evaluated_under_its_cards_config_once_the_stage_config_moved_on(repo_root, tmp_path,
-                                                                                               capsys):
-    """stage3.yaml trains on with a goal_command parameter the shipped policy's contract does not have: eval then
-    takes the config from the card beside the policy (and says so); without a card it refuses, naming the field."""
+                                                                                               capsys, monkeypatch):
+    """The stage config trains on, e.g. with a goal_command parameter the shipped policy's contract does not have
+    (stage3.yaml did so from 11290 while 10604 was shipped): eval then takes the config from the card beside the
+    policy (and says so); without a card it refuses, naming the field. Here the stage config moves on in a copy."""
     import shutil
 
+    from jumper_train import eval as eval_module
     from jumper_train.eval import evaluate, write_report
+
+    moved_on = tmp_path / "config"
+    moved_on.mkdir()
+    text = (repo_root / "config/train/stage3.yaml").read_text()
+    assert "{name: goal_command, params: {max_distance_m: 10.0}}" in text
+    (moved_on / "stage3.yaml").write_text(text.replace("max_distance_m: 10.0}", "max_distance_m: 12.0}"))
+    monkeypatch.setattr(eval_module, "CONFIG_DIR", moved_on)
 
     shipped = repo_root / "models/policies/stage3"
     r = evaluate(shipped / "policy.onnx", terrain="T5_gap", level=5, episodes=1, seed=3)
