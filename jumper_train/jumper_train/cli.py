@@ -212,7 +212,8 @@ def cmd_sim2sim(args) -> int:
 
     config = Sim2SimConfig(episode_s=args.episode_s, jitter=args.jitter, physics_dt_s=args.physics_dt_s,
                            terrain=args.terrain, level=args.level, cmd_vel=_cmd_vel(args.cmd_vel),
-                           grid_ticks=args.grid_ticks, sim2real=args.sim2real, goal_hold_s=args.goal_hold_s)
+                           grid_ticks=args.grid_ticks, sim2real=args.sim2real, goal_hold_s=args.goal_hold_s,
+                           tick_delay_s=args.tick_delay_ms * 1e-3)
     return run_cli(args.policy, args.latency_ms, args.episodes, args.seed, config, args.json,
                    progress=not args.no_progress)
 
@@ -328,6 +329,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jitter", type=float, default=0.5, help="per-command latency spread, a fraction of it")
     p.add_argument("--grid-ticks", action="store_true",
                    help="controller ticks on physics steps (as lockstep sim_node) instead of a random phase")
+    p.add_argument("--tick-delay-ms", type=float, default=0.0,
+                   help="each tick late by U[0, this) ms, as the ROS loop's on a busy machine (make demo: ~8)")
     p.add_argument("--physics-dt-s", type=float, default=None, help="physics step (default: config/sim.yaml's)")
     p.add_argument("--sim2real", action="store_true",
                    help="sensor noise, extra action latency and per-episode domain randomisation "

@@ -17,7 +17,11 @@ Event model, at sim time t = k dt before physics step k (dt: sim.physics.timeste
      episode; grid_ticks: phase 0, every tick on a physics step, as lockstep sim_node runs it, so that with 0 ms a
      command acts from the instant of its sensors); a tick at tau in [t, t + dt) sees the sensors of step 1. Its command is sent with a latency
      L_n ~ U[L (1 - jitter), L (1 + jitter)] and arrives at max(tau + L_n, previous arrival): one ordered link, as a
-     reliable DDS reader delivers one writer's samples.
+     reliable DDS reader delivers one writer's samples. tick_delay_s > 0: each tick runs late by D_n ~ U[0,
+     tick_delay_s), as the ROS loop's controller does on a busy machine (its deadlines stay on the grid, so the next
+     tick is not moved): it sees the sensors of its late instant, and its command holds for period + D_{n+1} - D_n
+     (`make demo` on the 2 cores: periods 12-28 ms at p1-p99, i.e. ticks up to ~8 ms late). Drawn from their own
+     stream: the phase and the latencies of episode i stay those without the delays.
   3. commands that have arrived by t are applied (sim_node applies a JointCommand between two physics steps), so a
      command acts from the first step starting at or after its arrival; a command older than command_timeout_s
      switches the sim to damping, as in sim_node.
@@ -64,6 +68,7 @@ FAILURES = (Termination.FALL, Termination.FORBIDDEN_CONTACT, Termination.OUT_OF_
 CONTROLLER_DAMPING = "CONTROLLER_DAMPING"  # outcome.termination when the supervisor tripped
 NO_POLICY = "NO_POLICY"  # outcome.termination when autostart never reached POLICY
 _EPS = 1e-9  # s: tolerance of the event times (multiples of dt in floating point)
+TICK_DELAY_STREAM = 7  # the tick delays' random stream: np.random.default_rng([seed, TICK_DELAY_STREAM])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +82,7 @@ class Sim2SimConfig:
     terrain: str | None = None
     cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)  # velocity policies: vx, vy (m/s), wz (rad/s) on /cmd_vel
     grid_ticks: bool = False  # True: ticks on the physics grid (phase 0) instead of a random phase per episode
+    tick_delay_s: float = 0.0  # > 0: each tick late by U[0, tick_delay_s) (the ROS loop's scheduling), < the period
     level: int | None = None
     # True: RobotSim's sim-to-real emulation (config/sim.yaml sim.sim2real: sensor noise, its own action latency on
     # top of the emulated link's, per-episode domain randomisation), the harder test before a robot
@@ -96,6 +102,8 @@ class Sim2SimConfig:
             raise ValueError(f"--level must be >= 0, got {self.level}")
         if self.goal_hold_s is not None and not (math.isfinite(self.goal_hold_s) and self.goal_hold_s >= 0.0):
             raise ValueError(f"--goal-hold-s must be >= 0, got {self.goal_hold_s}")
+        if not (math.isfinite(self.tick_delay_s) and self.tick_delay_s >= 0.0):
+            raise ValueError(f"--tick-delay-ms must be >= 0, got {self.tick_delay_s * 1e3:g}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -230,6 +238,9 @@ class Sim2Sim:
         if probe.policy_problems:
             raise ValueError("policy refused by the controller: " + " | ".join(probe.policy_problems))
         self.contract = probe.contract
+        if config.tick_delay_s >= self.contract.control_period_s:
+            raise ValueError(f"--tick-delay-ms {config.tick_delay_s * 1e3:g} must be below the policy's control period "
+                             f"({self.contract.control_period_s * 1e3:g} ms): the ticks would leave their order")
         self.needed = tuple(probe.needed)
         self._observes_heightmaps = bool({"height_body", "height_foot"} & set(self.needed))
         self.node_config = load_sim_node_config(config.sim_config_path, config.physics_dt_s, config.terrain,
@@ -331,6 +342,8 @@ class Sim2Sim:
         if cfg.grid_ticks:
             phase = 0.0
         link = _CommandLink(latency_s, cfg.jitter, rng)
+        delays = np.random.default_rng([seed, TICK_DELAY_STREAM])
+        delay = float(delays.uniform(0.0, cfg.tick_delay_s)) if cfg.tick_delay_s > 0.0 else 0.0
         tracker = _EpisodeTracker(self.metrics, cfg.episode_s, core.modes.mode, self.monopedal)
         n_steps = int(round(cfg.episode_s / dt))
         n_ticks, last_command_s, damping, applied = 0, None, False, 0
@@ -340,13 +353,15 @@ class Sim2Sim:
             t = k * dt
             if k > 0:
                 self._publish_sensors(core, k, t)
-            while (tau := phase + n_ticks * period) < t + dt - _EPS and not tracker.stopped:
+            while (tau := phase + n_ticks * period + delay) < t + dt - _EPS and not tracker.stopped:
                 result = core.tick(tau)
                 tracker.on_tick(tau, result, sim.sim.base_quat_wxyz[0], foot_touched, sim.sim.base_pos_w[0, :2])
                 foot_touched[:] = False
                 if result.command is not None:
                     link.send(tau, result.command)
                 n_ticks += 1
+                if cfg.tick_delay_s > 0.0:
+                    delay = float(delays.uniform(0.0, cfg.tick_delay_s))
             if tracker.stopped:
                 end_s = tracker.stop_s
                 break
@@ -507,6 +522,7 @@ def table(harness: Sim2Sim, rows: Sequence[LatencyRow], seed: int) -> str:
             f"{harness.dt_s * 1e3:g} ms physics, {node.terrain} level {node.level}, {cfg.episode_s:g} s episodes "
             f"(STAND included), latency jitter +-{cfg.jitter * 100:.0f} %, "
             f"{'ticks on the physics grid' if cfg.grid_ticks else 'random tick phase'}, "
+            f"{f'ticks late by U[0, {cfg.tick_delay_s * 1e3:g}) ms, ' if cfg.tick_delay_s > 0.0 else ''}"
             f"{_sim2real_words(node.sim.sim2real) if cfg.sim2real else 'no sensor noise or randomisation'}, "
             f"seeds {seed}..; {success}\n\n"
             "| latency ms | episodes | survived | success | median time to fall in POLICY (s) | failures "
@@ -528,7 +544,7 @@ def write_json(path: str | pathlib.Path, harness: Sim2Sim, results, seed: int) -
     cfg = harness.config
     doc = {"policy": str(harness.policy_path), "stage": harness.contract.stage, "seed": seed,
            "physics_dt_s": harness.dt_s, "terrain": harness.node_config.terrain, "level": harness.node_config.level,
-           "episode_s": cfg.episode_s, "jitter": cfg.jitter,
+           "episode_s": cfg.episode_s, "jitter": cfg.jitter, "tick_delay_s": cfg.tick_delay_s,
            "goal_hold_s": harness.node_config.sim.termination.goal_hold_s,
            "rows": [dataclasses.asdict(row) for row, _ in results],
            "episodes": [dataclasses.asdict(o) for _, outcomes in results for o in outcomes]}

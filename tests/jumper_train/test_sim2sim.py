@@ -133,6 +133,39 @@ def test_grid_ticks_fall_on_physics_steps_and_act_at_once_at_zero_latency(harnes
         assert t == pytest.approx(tau, abs=1e-9) and np.allclose(q, q_applied)
 
 
+def test_tick_delays_make_each_tick_late_on_its_own_and_leave_the_other_draws(harness, monkeypatch):
+    """--tick-delay-ms: tick n runs at phase + n period + D_n, D_n ~ U[0, delay), each drawn afresh (the deadlines
+    stay on the grid, as the ROS loop's do); the phase and the latency draws are those of the same seed without."""
+    from jumper_train import sim2sim
+
+    period = harness.contract.control_period_s
+    links = []
+    original_init = sim2sim._CommandLink.__init__
+
+    def init(self, *args):
+        original_init(self, *args)
+        links.append(self)
+
+    monkeypatch.setattr(sim2sim._CommandLink, "__init__", init)
+    monkeypatch.setattr(harness, "config", Sim2SimConfig(episode_s=1.0))
+    plain = harness.run_episode(seed=4, latency_s=0.004)
+    monkeypatch.setattr(harness, "config", Sim2SimConfig(episode_s=1.0, tick_delay_s=0.008))
+    late_ticks = _spy_ticks(monkeypatch)
+    late = harness.run_episode(seed=4, latency_s=0.004)
+    n = min(len(links[0].drawn), len(links[1].drawn))
+    assert late.phase_s == plain.phase_s and n > 40 and links[0].drawn[:n] == links[1].drawn[:n]
+    taus = np.array([tau for tau, _ in late_ticks])
+    offsets = taus - late.phase_s - period * np.arange(len(taus))
+    assert np.all(offsets >= -1e-9) and np.all(offsets < 0.008)
+    assert offsets.std() > 0.001  # drawn per tick, not one offset
+    periods = np.diff(taus)
+    assert periods.min() < period - 0.002 and periods.max() > period + 0.002
+    with pytest.raises(ValueError, match="below the policy's control period"):
+        Sim2Sim(harness.policy_path, Sim2SimConfig(tick_delay_s=period))
+    with pytest.raises(ValueError, match="tick-delay-ms must be >= 0"):
+        Sim2SimConfig(tick_delay_s=-0.001)
+
+
 def test_command_link_delivers_in_order_whatever_the_draws():
     # latencies U[0, 60 ms] at a 20 ms period: drawn alone, later commands would overtake earlier ones
     link = _CommandLink(latency_s=0.03, jitter=1.0, rng=np.random.default_rng(0))
