@@ -668,10 +668,10 @@ class JumperEnv:
         self.history = copy.deepcopy(state["history"])
         self.curriculum.load_state_dict(state["curriculum"])
         self.rng.bit_generator.state = state["rng"]
-        if self.resume_note is not None and self.cfg.terrain.stones_2d:
-            # the stone size axis is active on the T6 envs only (the saved mask is the old kinds')
-            self.curriculum.active[:, 1] = self.kind_ids == self._stones_kind
         if self.resume_note is not None:
+            if self.cfg.terrain.stones_2d:
+                # the stone size axis is active on the T6 envs only (the saved mask is the old kinds')
+                self.curriculum.active[:, 1] = self.kind_ids == self._stones_kind
             self._restart_levels_of_moved_envs(state.get("terrain_kinds"), old_kind_ids)
         return state["obs"].copy(), state["critic_obs"].copy()
 
@@ -701,19 +701,21 @@ class JumperEnv:
             n_saved = len(np.unique(state["buffers"]["kind_ids"]))
             if n_saved == max(len(kinds), 1) and not weights:
                 return None
-            saved = f"{n_saved} kinds"
+            saved, kinds_changed = f"{n_saved} kinds", True
         elif list(saved) == kinds and list(saved_weights) == weights:
             return None
-        if self.cfg.terrain.stones_2d and list(saved) != kinds:
+        else:
+            kinds_changed = list(saved) != kinds
+        if self.cfg.terrain.stones_2d and kinds_changed:
             # the 2-D playground's columns follow the kinds; a new kind would move the stone columns
             raise ValueError(f"terrain kinds changed on resume ({saved} -> {kinds}): not supported with stones_2d "
                              "(kind_weights may change)")
         self.kind_ids[:] = assign_kinds(self.n, len(kinds), self.cfg.terrain.kind_weights)
         shares = ", ".join(f"{k} {np.mean(self.kind_ids == i):.0%}" for i, k in enumerate(kinds))
-        changed = [f"{saved} -> {kinds}"] if list(saved) != kinds else []
+        changed = [f"{saved} -> {kinds}"] if kinds_changed else []
         if saved_weights != weights:
             changed.append(f"weights {saved_weights} -> {weights}")
-        what = "kinds" if list(saved) != kinds else "kind weights"
+        what = "kinds" if kinds_changed else "kind weights"
         return (f"terrain {what} changed on resume ({', '.join(changed)}): kinds reassigned ({shares}); running "
                 f"episodes finish on their old tiles")
 
