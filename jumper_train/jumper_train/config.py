@@ -195,6 +195,10 @@ class EnvConfig:
     # first k substeps of every control step still run the previous targets. A ROS loop or a robot delivers the
     # command a few ms after the sensors it came from; a policy trained at zero latency may never have seen that.
     action_latency_s: tuple[float, float] = (0.0, 0.0)
+    # True: the latency is drawn afresh at every control step instead, so that each action holds for a period +-
+    # the change of latency: the ROS loop's controller ticks late by 0-8 ms on a busy machine (`make demo`: periods
+    # 12-28 ms at p1-p99), which a per-episode latency never shows (`jumper-train sim2sim --tick-delay-ms`)
+    action_latency_per_step: bool = False
 
     def __post_init__(self):
         low, high = self.action_latency_s

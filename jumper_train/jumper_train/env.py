@@ -502,6 +502,9 @@ class JumperEnv:
         self.last_action[:] = self.action
         self.action[:] = actions
         self.prev_joint_vel[:] = self.backend.joint_vel
+        low, high = self.latency_range_substeps
+        if self.cfg.action_latency_per_step and high > 0:
+            self.latency_substeps[:] = self.rng.integers(low, high + 1, size=self.n)
         self.backend.step(action_to_joint_targets(self.contract, actions),
                           self.latency_substeps if self.latency_range_substeps[1] > 0 else None)
         self.episode_step += 1

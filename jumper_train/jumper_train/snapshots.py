@@ -118,13 +118,17 @@ def evaluate_snapshots(run_dir: str | pathlib.Path, rows: list[Row], out_dir: st
     return records
 
 
+# EnvConfig fields added after the first fingerprints were kept (session 18): they count only off their default
+FIELDS_SINCE_FINGERPRINTS = ("action_latency_per_step",)
+
+
 def env_fingerprint(run_dir: str | pathlib.Path, config: str | None, row: Row, seed: int, episodes: int,
                     latency_ms: tuple[float, float] | None) -> str | None:
     """sha256 (16 hex digits) of the env that eval builds for this row (eval.task_env_config) from `config`, or
     from the stage's default config/train/stage<N>.yaml as eval picks it (N from the run's config.json). None when
     neither is known (a run folder without config.json and no --config). Training-only settings that eval
     replaces (kind weights, the curriculum) do not count; a terrain ramp does."""
-    from .config import load_train_config
+    from .config import EnvConfig, load_train_config
     from .eval import CONFIG_DIR, task_env_config
 
     if config is None:
@@ -134,7 +138,11 @@ def env_fingerprint(run_dir: str | pathlib.Path, config: str | None, row: Row, s
         config = CONFIG_DIR / f"stage{json.loads(run_config.read_text())['stage']}.yaml"
     env = task_env_config(load_train_config(config).env, row.terrain, row.level, seed, episodes,
                           goal_offset_m=row.goal_offset_m, latency_ms=latency_ms)
-    text = json.dumps(dataclasses.asdict(env), sort_keys=True, default=str)
+    fields = dataclasses.asdict(env)
+    for name in FIELDS_SINCE_FINGERPRINTS:  # at their default they change no env: kept results stay valid
+        if fields[name] == getattr(EnvConfig, name):
+            del fields[name]
+    text = json.dumps(fields, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

@@ -23,6 +23,24 @@ def test_latency_is_drawn_per_env_over_whole_substeps_and_redrawn_on_reset(repo_
     assert not np.array_equal(first, env.latency_substeps)
 
 
+def test_latency_per_step_is_drawn_afresh_at_every_control_step(repo_root, small_config):
+    """env.action_latency_per_step: each step its own latency (the ROS loop's tick jitter); off, one per episode."""
+    draws = {}
+    for per_step in (False, True):
+        cfg = small_config(repo_root, 0, n_envs=16, action_latency_s=(0.0, 0.008))
+        env = JumperEnv(dataclasses.replace(cfg.env, action_latency_per_step=per_step), 0, seed=3)
+        env.reset()
+        seen = []
+        for _ in range(6):
+            env.step(np.zeros((env.n, 12)))
+            seen.append(env.latency_substeps.copy())
+        draws[per_step] = np.array(seen)
+        assert set(draws[per_step].ravel().tolist()) <= {0, 1, 2}
+    episode_long = draws[False][:, draws[False].min(axis=0) == draws[False].max(axis=0)]
+    assert episode_long.shape[1] >= 14  # the same latency at every step (but an env that reset meanwhile)
+    assert (np.ptp(draws[True], axis=0) > 0).mean() > 0.8  # changes within the episode in nearly every env
+
+
 def test_latency_changes_the_motion_and_zero_latency_does_not(repo_root, small_config):
     actions = np.random.default_rng(0).uniform(-1.0, 1.0, size=(10, 16, 12))
     runs = {}

@@ -136,3 +136,25 @@ def test_a_kept_result_is_evaluated_again_when_the_configs_env_changed(tmp_path,
     assert env_fingerprint(run, None, row, 1, 4, None) == env_fingerprint(run, default, row, 1, 4, None)
     assert env_fingerprint(run, default, row, 1, 4, None) != env_fingerprint(run, str(config), row, 1, 4, None)
     assert env_fingerprint(run, default, row, 1, 4, None) != env_fingerprint(run, default, row, 2, 4, None)
+
+
+def test_a_field_added_to_the_env_config_keeps_the_fingerprints_at_its_default(repo_root, tmp_path):
+    """Results kept before EnvConfig grew a field (action_latency_per_step) stay valid while it is off; set, it
+    changes the env and so the fingerprint."""
+    import dataclasses
+    import hashlib
+
+    from jumper_train.config import load_train_config
+    from jumper_train.eval import task_env_config
+    from jumper_train.snapshots import FIELDS_SINCE_FINGERPRINTS, Row, env_fingerprint
+
+    default = repo_root / "config" / "train" / "stage3.yaml"
+    row = Row("T5_gap", 5)
+    env = task_env_config(load_train_config(default).env, "T5_gap", 5, 1, 4)
+    before = {k: v for k, v in dataclasses.asdict(env).items() if k not in FIELDS_SINCE_FINGERPRINTS}
+    old_sha = hashlib.sha256(json.dumps(before, sort_keys=True, default=str).encode()).hexdigest()[:16]
+    assert env_fingerprint(tmp_path, str(default), row, 1, 4, None) == old_sha
+    on = tmp_path / "per_step.yaml"
+    on.write_text(default.read_text().replace("env:\n", "env:\n  action_latency_per_step: true\n", 1))
+    assert load_train_config(on).env.action_latency_per_step is True
+    assert env_fingerprint(tmp_path, str(on), row, 1, 4, None) != old_sha
