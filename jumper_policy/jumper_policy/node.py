@@ -12,6 +12,7 @@ import functools
 import json
 import os
 import pathlib
+import sys
 import threading
 import time
 
@@ -33,6 +34,10 @@ from jumper_policy.stopping import init_with_stop_flag, spin_until
 
 REPO_POLICIES = pathlib.Path(__file__).resolve().parents[2] / "models" / "policies"
 BUILTIN_PARAMETERS = ROS_PARAMETERS | {"start_type_description_service"}
+# The control thread shares the GIL with the executor thread, which takes ~1500 sensor and /clock messages a second.
+# At CPython's default switch interval (5 ms) a tick that is due waits up to that long for the GIL while callbacks
+# run: `make demo`'s command periods spread over 12-28 ms (p1-p99). A shorter interval hands it over sooner.
+GIL_SWITCH_INTERVAL_S = 0.0005
 
 
 def _guarded(callback):
@@ -446,6 +451,7 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> None:
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     stop = init_with_stop_flag(args)  # SIGINT/SIGTERM only set a flag (jumper_policy/stopping.py says why)
     try:
         node = ControllerNode()
