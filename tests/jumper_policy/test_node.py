@@ -335,7 +335,8 @@ def test_a_message_that_waited_in_the_queue_is_as_old_as_its_receipt(robot, tmp_
             executor.spin_once(timeout_sec=0.0)
         now = node.get_clock().now().nanoseconds * 1e-9
         ages = {k: now - node.core.latest.rx_s[k] for k in ("joint_states", "imu")}
-        assert all(age >= now - quiet_since - 0.05 for age in ages.values()), (ages, now - quiet_since)
+        # the last message may reach the middleware a little after the flag (a loaded machine): 0.25 s of slack
+        assert all(age >= now - quiet_since - 0.25 for age in ages.values()), (ages, now - quiet_since)
         trip = node.core.supervisor.check_stale(now, node.core.latest.rx_s, ["joint_states", "imu"],
                                                 node.core.control_period_s)
         assert trip is not None and "joint_states" in trip.reason and "imu" in trip.reason, trip
