@@ -174,8 +174,11 @@ def test_use_sim_time_ticks_on_the_sim_clock(launcher, contract, tmp_path, contr
 def test_rate_autostart_and_damping_when_sensors_stop(launcher, robot, tmp_path, contract_factory, linear_policy_writer):
     path = tmp_path / "policy.onnx"
     linear_policy_writer(path, _flat_contract(contract_factory))
+    # staleness limits of 10 periods (default 3): this test's robot publishes from a Python thread of the pytest
+    # process, which paused for 75 ms once in CI (a 60 ms limit tripped in the 2 s window); sim_loss does the same
     proc = launcher.start("jumper_policy", "controller", params={
-        "policy_path": str(path), "autostart": True, "stand_duration_s": 0.3})
+        "policy_path": str(path), "autostart": True, "stand_duration_s": 0.3,
+        "supervisor.stale_joint_periods": 10.0, "supervisor.stale_imu_periods": 10.0})
     robot.wait(lambda: robot.mode() == ControllerStatus.MODE_POLICY, 20.0, f"POLICY mode\n{proc.tail()}")
     assert robot.status[-1].stage == 1 and robot.status[-1].policy_id != ""
 
@@ -189,7 +192,8 @@ def test_rate_autostart_and_damping_when_sensors_stop(launcher, robot, tmp_path,
     assert abs(np.median(np.diff(stamps)) - 0.02) < 0.002, np.diff(stamps)
     last = window[-1][1]
     assert list(last.joint_names) == list(contract_factory().joint_names)
-    assert np.allclose(last.kp, 35.0) and all(math.isfinite(v) for v in last.position)
+    assert np.allclose(last.kp, 35.0), robot.status[-1].last_trip_reason  # still in POLICY
+    assert all(math.isfinite(v) for v in last.position)
 
     robot.sending = False  # the robot's sensors stop
     robot.wait(lambda: robot.mode() == ControllerStatus.MODE_DAMPING, 3.0, "DAMPING after sensors stopped")
